@@ -1,0 +1,3 @@
+"""AssemblyBench: assemblies, manuals, the AssemblyDyno model and physics-aware evaluation."""
+
+__version__ = "0.1.0"

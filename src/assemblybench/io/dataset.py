@@ -1,0 +1,121 @@
+"""Read a built dataset folder back as per-assembly records.
+
+Layout of a dataset folder (written by the dataset stage)::
+
+    assemblies.parquet  parts.parquet  points.parquet  trajectories.parquet
+    steps.parquet       rejects.parquet
+    meshes/<assembly_id>/<part_id>.obj   each part in its canonical frame
+
+Every later stage (manuals, features, training, simulation, evaluation) reads
+the data through `Dataset`, so they all agree on order and frames.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import trimesh
+
+from ..geometry.transforms import pose_to_matrix
+from . import schema
+
+
+@dataclass
+class AssemblyRecord:
+    """One assembly, every per-part list in assembly (step) order."""
+
+    assembly_id: str
+    split: str
+    scale: float  # metres -> normalised units (longest assembled side = 1)
+    part_ids: list[str]
+    kinds: list[str | None]
+    names: list[str | None]
+    group_ids: np.ndarray  # (N,) identical/similar parts share a group
+    categories: list[str]
+    meshes: list[trimesh.Trimesh]  # canonical frame
+    points: np.ndarray  # (N, P, 3) canonical frame, metres
+    trajectories: np.ndarray  # (N, T, 7) poses, world frame, metres
+
+    @property
+    def n_parts(self) -> int:
+        return len(self.part_ids)
+
+    def final_poses(self) -> np.ndarray:
+        """(N, 7) assembled poses."""
+        return self.trajectories[:, -1]
+
+    def world_meshes(self, poses: np.ndarray | None = None) -> list[trimesh.Trimesh]:
+        """Meshes moved to `poses` ((N, 7); default: assembled)."""
+        poses = self.final_poses() if poses is None else poses
+        out = []
+        for mesh, pose in zip(self.meshes, poses):
+            m = mesh.copy()
+            m.apply_transform(pose_to_matrix(pose))
+            out.append(m)
+        return out
+
+
+class Dataset:
+    """Lazy access to the tables and meshes of one dataset folder."""
+
+    def __init__(self, root: str | Path):
+        self.root = Path(root)
+        if not (self.root / "assemblies.parquet").exists():
+            raise FileNotFoundError(
+                f"{self.root}: no assemblies.parquet; build the dataset first "
+                "(snakemake --cores 2 <results>/dataset/assemblies.parquet)"
+            )
+
+    @cached_property
+    def assemblies(self) -> pd.DataFrame:
+        return schema.read_table(self.root / "assemblies.parquet", schema.ASSEMBLIES)
+
+    @cached_property
+    def parts(self) -> pd.DataFrame:
+        return schema.read_table(self.root / "parts.parquet", schema.PARTS)
+
+    @cached_property
+    def trajectories(self) -> pd.DataFrame:
+        return schema.read_table(self.root / "trajectories.parquet", schema.TRAJECTORIES)
+
+    @cached_property
+    def steps(self) -> pd.DataFrame:
+        return schema.read_table(self.root / "steps.parquet", schema.STEPS)
+
+    @cached_property
+    def points(self) -> pd.DataFrame:
+        return schema.read_table(self.root / "points.parquet", schema.POINTS)
+
+    def ids(self, split: str | None = None) -> list[str]:
+        frame = self.assemblies
+        if split is not None:
+            frame = frame[frame.split == split]
+        return sorted(frame.assembly_id)
+
+    def load(self, assembly_id: str) -> AssemblyRecord:
+        row = self.assemblies.set_index("assembly_id").loc[assembly_id]
+        steps = self.steps[self.steps.assembly_id == assembly_id].sort_values("step")
+        order = list(steps.part_id)
+        parts = self.parts[self.parts.assembly_id == assembly_id].set_index("part_id").loc[order]
+        pts = self.points[self.points.assembly_id == assembly_id].set_index("part_id").loc[order]
+        traj = self.trajectories[self.trajectories.assembly_id == assembly_id].sort_values(["step", "k"])
+        n, T = len(order), int(traj.k.max()) + 1
+        poses = traj[schema.POSE_COLUMNS].to_numpy().reshape(n, T, 7)
+        meshes = [trimesh.load(self.root / p, force="mesh", process=False) for p in parts.mesh_path]
+        return AssemblyRecord(
+            assembly_id=assembly_id,
+            split=str(row.split),
+            scale=float(row.scale),
+            part_ids=order,
+            kinds=[None if pd.isna(k) else k for k in parts.kind],
+            names=[None if pd.isna(k) else k for k in parts.name],
+            group_ids=parts.group_id.to_numpy(),
+            categories=list(steps.category),
+            meshes=meshes,
+            points=np.stack([np.stack(p) for p in pts.points]).astype(np.float64),
+            trajectories=poses,
+        )

@@ -1,0 +1,181 @@
+"""Every Parquet table of the workflow, with its explicit pyarrow schema.
+
+One row per fact, long format. Poses are quaternion (w, x, y, z) + translation in
+metres, world frame; a pose maps a part's canonical frame (see
+``geometry.frames``) to the world. ``write_table`` refuses a frame whose columns
+or types do not match, so a stage cannot silently change a contract.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+POSE_FIELDS = [
+    pa.field("qw", pa.float64(), nullable=False),
+    pa.field("qx", pa.float64(), nullable=False),
+    pa.field("qy", pa.float64(), nullable=False),
+    pa.field("qz", pa.float64(), nullable=False),
+    pa.field("tx", pa.float64(), nullable=False),
+    pa.field("ty", pa.float64(), nullable=False),
+    pa.field("tz", pa.float64(), nullable=False),
+]
+POSE_COLUMNS = [f.name for f in POSE_FIELDS]
+
+ASSEMBLIES = pa.schema(
+    [
+        pa.field("assembly_id", pa.string(), nullable=False),
+        # "synthetic" or the importer's name ("ata", "asap", "automate")
+        pa.field("source", pa.string(), nullable=False),
+        # generator family, or the folder name for imported assemblies
+        pa.field("family", pa.string(), nullable=False),
+        pa.field("n_parts", pa.int32(), nullable=False),
+        pa.field("split", pa.string(), nullable=False),
+        pa.field("seed", pa.int64(), nullable=False),
+        # multiply metres by `scale` to get the normalised units metrics use
+        # (longest side of the assembled bounding box = 1)
+        pa.field("scale", pa.float64(), nullable=False),
+        pa.field("plan_time_s", pa.float64(), nullable=False),
+    ]
+)
+
+PARTS = pa.schema(
+    [
+        pa.field("assembly_id", pa.string(), nullable=False),
+        pa.field("part_id", pa.string(), nullable=False),
+        # filled by the manuals stage; the dataset stage writes the kind's default
+        pa.field("name", pa.string(), nullable=True),
+        # generator part kind ("hex bolt", ...); null for imported parts
+        pa.field("kind", pa.string(), nullable=True),
+        # parts of one group are identical or near identical (same canonical extents)
+        pa.field("group_id", pa.int32(), nullable=False),
+        # mesh in the part's canonical frame, relative to the dataset folder
+        pa.field("mesh_path", pa.string(), nullable=False),
+        pa.field("extent_x", pa.float64(), nullable=False),
+        pa.field("extent_y", pa.float64(), nullable=False),
+        pa.field("extent_z", pa.float64(), nullable=False),
+        pa.field("volume", pa.float64(), nullable=False),
+        pa.field("n_points", pa.int32(), nullable=False),
+    ]
+)
+
+POINTS = pa.schema(
+    [
+        pa.field("assembly_id", pa.string(), nullable=False),
+        pa.field("part_id", pa.string(), nullable=False),
+        # n_points xyz triples in the part's canonical frame, metres
+        pa.field("points", pa.list_(pa.list_(pa.float32(), 3)), nullable=False),
+    ]
+)
+
+TRAJECTORIES = pa.schema(
+    [
+        pa.field("assembly_id", pa.string(), nullable=False),
+        pa.field("step", pa.int32(), nullable=False),  # assembly order, 0-based
+        pa.field("k", pa.int32(), nullable=False),  # 0..T-1; k = T-1 is assembled
+        pa.field("part_id", pa.string(), nullable=False),
+        *POSE_FIELDS,
+    ]
+)
+
+STEPS = pa.schema(
+    [
+        pa.field("assembly_id", pa.string(), nullable=False),
+        pa.field("step", pa.int32(), nullable=False),
+        pa.field("part_id", pa.string(), nullable=False),
+        # stationary, translational, rotational, insertion, insert+rotate
+        pa.field("category", pa.string(), nullable=False),
+        pa.field("text", pa.string(), nullable=True),
+        pa.field("diagram_path", pa.string(), nullable=True),
+        pa.field("segmentation_path", pa.string(), nullable=True),
+        # why a step is suspect (part invisible in the chosen camera, ...); null if fine
+        pa.field("flag", pa.string(), nullable=True),
+    ]
+)
+
+REJECTS = pa.schema(
+    [
+        pa.field("stage", pa.string(), nullable=False),
+        pa.field("assembly_id", pa.string(), nullable=False),
+        pa.field("part_id", pa.string(), nullable=True),
+        pa.field("path", pa.string(), nullable=True),
+        pa.field("reason", pa.string(), nullable=False),
+    ]
+)
+
+PREDICTIONS = pa.schema(
+    [
+        pa.field("variant", pa.string(), nullable=False),
+        pa.field("setting", pa.string(), nullable=False),  # "standard" or "gt_order"
+        pa.field("assembly_id", pa.string(), nullable=False),
+        pa.field("step", pa.int32(), nullable=False),
+        pa.field("k", pa.int32(), nullable=False),
+        pa.field("part_id", pa.string(), nullable=False),
+        *POSE_FIELDS,
+    ]
+)
+
+ROLLOUTS = pa.schema(
+    [
+        pa.field("variant", pa.string(), nullable=False),
+        pa.field("setting", pa.string(), nullable=False),
+        pa.field("assembly_id", pa.string(), nullable=False),
+        pa.field("step", pa.int32(), nullable=False),
+        pa.field("k", pa.int32(), nullable=False),
+        pa.field("part_id", pa.string(), nullable=False),
+        *POSE_FIELDS,
+        pa.field("contact", pa.bool_(), nullable=False),
+        # NaN or a pose far outside the scene: the step counts as failed
+        pa.field("blown_up", pa.bool_(), nullable=False),
+    ]
+)
+
+METRICS = pa.schema(
+    [
+        pa.field("variant", pa.string(), nullable=False),
+        pa.field("setting", pa.string(), nullable=False),
+        pa.field("metric", pa.string(), nullable=False),
+        pa.field("value", pa.float64(), nullable=True),
+        # aggregate rows leave these null; per-assembly / per-part rows fill them
+        pa.field("assembly_id", pa.string(), nullable=True),
+        pa.field("part_id", pa.string(), nullable=True),
+        pa.field("step", pa.int32(), nullable=True),
+        pa.field("k", pa.int32(), nullable=True),
+        pa.field("category", pa.string(), nullable=True),
+    ]
+)
+
+
+def write_table(frame: pd.DataFrame, path: str | Path, schema: pa.Schema) -> None:
+    """Write `frame` as Parquet with exactly `schema`'s columns, in order.
+
+    Raises ValueError naming the missing or extra columns, so a stage that
+    drifts from the contract fails where it writes, not where it is read.
+    """
+    names = schema.names
+    missing = [n for n in names if n not in frame.columns]
+    extra = [c for c in frame.columns if c not in names]
+    if missing or extra:
+        raise ValueError(f"{path}: table does not match its schema; missing {missing}, unexpected {extra}")
+    table = pa.Table.from_pandas(frame[names], schema=schema, preserve_index=False)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    pq.write_table(table, tmp)
+    tmp.replace(path)  # atomic: a crash never leaves half a table behind
+
+
+def read_table(path: str | Path, schema: pa.Schema | None = None) -> pd.DataFrame:
+    """Read a Parquet table; with `schema`, check that it carries those columns."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: table not found; build it with snakemake first")
+    table = pq.read_table(path)
+    if schema is not None:
+        missing = [n for n in schema.names if n not in table.schema.names]
+        if missing:
+            raise ValueError(f"{path}: missing columns {missing}; rebuild it with the current code")
+    return table.to_pandas()
