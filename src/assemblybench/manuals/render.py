@@ -1,0 +1,269 @@
+"""Headless line-art renderer: IKEA-style black lines on white, no shading.
+
+One OpenGL pass (moderngl, EGL backend, works on Mesa's software rasteriser)
+draws every visible part with flat face normals and writes, per pixel, the
+view-space normal, the part index and the depth. Lines are then found on that
+G-buffer, so hidden lines are removed for free:
+
+* part boundaries: the part index changes between neighbours (this includes the
+  outer silhouette against the background);
+* creases: the angle between neighbouring normals exceeds `crease_deg`;
+* occluding contours inside one part: the depth of a neighbour differs from the
+  depth predicted by this pixel's tangent plane, from both sides, by more than
+  `depth_tol` (a fraction of the picture's width).
+
+The G-buffer is rendered at `supersample` times the output size and the line
+mask is box-filtered down, which gives clean anti-aliased lines of about
+`line_width` output pixels.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+
+from .cameras import Framing
+
+VERTEX_SHADER = """
+#version 330
+uniform mat4 mvp;
+in vec3 in_pos;
+in vec3 in_normal;
+out vec3 v_normal;
+void main() {
+    gl_Position = mvp * vec4(in_pos, 1.0);
+    v_normal = in_normal;
+}
+"""
+
+FRAGMENT_SHADER = """
+#version 330
+uniform mat3 view_rot;
+uniform float part_index;
+in vec3 v_normal;
+out vec4 out_gbuffer;
+void main() {
+    vec3 n = normalize(view_rot * v_normal);
+    // view coordinates: z points into the scene; a visible face looks back (n.z < 0)
+    if (!gl_FrontFacing) { n = -n; }
+    if (n.z > 0.0) { n = -n; }
+    out_gbuffer = vec4(n, part_index + 1.0);
+}
+"""
+
+
+@dataclass
+class GBuffer:
+    """Per-pixel render result, row 0 at the top of the picture."""
+
+    normal: np.ndarray  # (H, W, 3) view-space unit normals, zero on background
+    part: np.ndarray  # (H, W) int32 part index, -1 on background
+    depth: np.ndarray  # (H, W) depth along the view direction, world units; inf on background
+    pixel_size: float  # world length of one pixel
+
+
+@dataclass
+class LineStyle:
+    crease_deg: float = 35.0
+    depth_tol: float = 0.004  # fraction of the picture's width
+    supersample: int = 2
+    line_width: float = 1.0  # output pixels
+
+
+def _flat_triangles(mesh: trimesh.Trimesh) -> np.ndarray:
+    """(3F, 6) float32 vertex rows (position, face normal), one triangle per face."""
+    faces = np.asarray(mesh.faces)
+    verts = np.asarray(mesh.vertices, float)
+    tri = verts[faces]  # (F, 3, 3)
+    normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    keep = length[:, 0] > 0
+    normals = normals[keep] / length[keep]
+    tri = tri[keep]
+    rows = np.concatenate([tri, np.repeat(normals[:, None], 3, axis=1)], axis=2)
+    return rows.reshape(-1, 6).astype(np.float32)
+
+
+class LineArtRenderer:
+    """Owns one headless GL context; upload an assembly's world meshes once with
+    `set_meshes`, then render any subset of them from any framing."""
+
+    def __init__(self, style: LineStyle | None = None):
+        import moderngl  # imported here so importing the package needs no GL
+
+        self.style = style or LineStyle()
+        try:
+            self.ctx = moderngl.create_standalone_context(backend="egl")
+        except Exception as exc:  # pragma: no cover - depends on the machine
+            raise RuntimeError(
+                "cannot create a headless OpenGL context (moderngl, EGL backend): "
+                f"{exc}. Install the system packages libegl1 libegl-mesa0 libgl1-mesa-dri."
+            ) from exc
+        self.program = self.ctx.program(vertex_shader=VERTEX_SHADER, fragment_shader=FRAGMENT_SHADER)
+        self._vaos: list = []
+        self._fbos: dict[int, tuple] = {}
+
+    def release(self) -> None:
+        for vao, vbo in self._vaos:
+            if vao is not None:
+                vao.release()
+                vbo.release()
+        for fbo, color, depth in self._fbos.values():
+            fbo.release()
+            color.release()
+            depth.release()
+        self.ctx.release()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.release()
+
+    def set_meshes(self, meshes: list[trimesh.Trimesh]) -> None:
+        """Upload world-frame meshes; their list index is the part index in the G-buffer.
+        A mesh without any non-degenerate triangle is kept as an empty slot."""
+        for vao, vbo in self._vaos:
+            if vao is not None:
+                vao.release()
+                vbo.release()
+        self._vaos = []
+        for mesh in meshes:
+            rows = _flat_triangles(mesh) if len(mesh.faces) else np.zeros((0, 6), np.float32)
+            if len(rows) == 0:
+                self._vaos.append((None, None))
+                continue
+            vbo = self.ctx.buffer(rows.tobytes())
+            vao = self.ctx.vertex_array(self.program, [(vbo, "3f 3f", "in_pos", "in_normal")])
+            self._vaos.append((vao, vbo))
+
+    def _framebuffer(self, size: int):
+        if size not in self._fbos:
+            color = self.ctx.texture((size, size), 4, dtype="f4")
+            depth = self.ctx.depth_texture((size, size))
+            fbo = self.ctx.framebuffer(color_attachments=[color], depth_attachment=depth)
+            self._fbos[size] = (fbo, color, depth)
+        return self._fbos[size]
+
+    def gbuffer(self, framing: Framing, size: int, visible: list[int] | None = None) -> GBuffer:
+        """Render parts `visible` (default all) into a `size` x `size` G-buffer."""
+        import moderngl
+
+        fbo, color, depth_tex = self._framebuffer(size)
+        fbo.use()
+        self.ctx.viewport = (0, 0, size, size)
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        self.ctx.enable(moderngl.DEPTH_TEST)
+        self.ctx.disable(moderngl.CULL_FACE)
+        M = framing.matrix()
+        r, u, f = framing.camera.basis()
+        view_rot = np.stack([r, u, f])  # world -> view rows
+        self.program["mvp"].write(M.T.astype("f4").tobytes())  # GL wants column-major
+        self.program["view_rot"].write(view_rot.T.astype("f4").tobytes())
+        indices = range(len(self._vaos)) if visible is None else visible
+        for i in indices:
+            vao, _ = self._vaos[i]
+            if vao is None:
+                continue
+            self.program["part_index"].value = float(i)
+            vao.render(moderngl.TRIANGLES)
+        buf = np.frombuffer(color.read(), dtype=np.float32).reshape(size, size, 4)[::-1]
+        dbuf = np.frombuffer(depth_tex.read(), dtype=np.float32).reshape(size, size)[::-1]
+        part = np.rint(buf[..., 3]).astype(np.int32) - 1
+        fg = part >= 0
+        depth = np.where(fg, framing.depth_from_buffer(dbuf), np.inf)
+        return GBuffer(
+            normal=np.array(buf[..., :3]),
+            part=part,
+            depth=depth,
+            pixel_size=framing.pixel_size(size),
+        )
+
+    def part_index_map(self, framing: Framing, size: int, visible: list[int] | None = None) -> np.ndarray:
+        """(size, size) int32 part index per pixel, -1 on background (for pixel counts)."""
+        return self.gbuffer(framing, size, visible).part
+
+    def draw(self, framing: Framing, size: int, visible: list[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Line-art diagram and its segmentation at output `size`.
+
+        Returns (image, segmentation): image (size, size) uint8, 255 white paper and
+        0 black ink; segmentation (size, size) int32 part index, -1 background,
+        taken exactly (no averaging) from the supersampled part buffer.
+        """
+        s = self.style.supersample
+        g = self.gbuffer(framing, size * s, visible)
+        lines = line_mask(g, self.style.crease_deg, self.style.depth_tol * 2 * framing.half)
+        width = max(1, int(round(self.style.line_width * s / 2)))
+        if width > 1:
+            lines = _dilate(lines, width - 1)
+        ink = lines.reshape(size, s, size, s).mean(axis=(1, 3))
+        image = np.clip(np.rint(255 * (1 - ink)), 0, 255).astype(np.uint8)
+        segmentation = g.part[s // 2 :: s, s // 2 :: s]
+        return image, segmentation
+
+
+def line_mask(g: GBuffer, crease_deg: float, depth_tol: float) -> np.ndarray:
+    """(H, W) bool: pixels on a part boundary, a crease or an occluding contour.
+
+    For neighbours p, q (q one pixel to the right: dx = +pixel; q one row down:
+    dy = -pixel) the tangent plane of p predicts
+        z_q ~ z_p - (n_x dx + n_y dy) / n_z,
+    and the pair is a depth discontinuity when both p's prediction of q and q's
+    prediction of p miss by more than `depth_tol` world units.
+    """
+    part, n, z, pix = g.part, g.normal, g.depth, g.pixel_size
+    cos_crease = np.cos(np.radians(crease_deg))
+    H, W = part.shape
+    lines = np.zeros((H, W), bool)
+    nz = np.minimum(n[..., 2], -0.05)  # grazing faces: bound the slope, never divide by 0
+    for axis, dx, dy in ((1, pix, 0.0), (0, 0.0, -pix)):
+        if axis == 1:
+            p_sl, q_sl = (slice(None), slice(None, -1)), (slice(None), slice(1, None))
+        else:
+            p_sl, q_sl = (slice(None, -1), slice(None)), (slice(1, None), slice(None))
+        pp, pq = part[p_sl], part[q_sl]
+        boundary = pp != pq
+        same = (~boundary) & (pp >= 0)
+        dot = np.sum(n[p_sl] * n[q_sl], axis=-1)
+        crease = same & (dot < cos_crease)
+        zp, zq = z[p_sl], z[q_sl]
+        slope_p = -(n[p_sl][..., 0] * dx + n[p_sl][..., 1] * dy) / nz[p_sl]
+        slope_q = -(n[q_sl][..., 0] * dx + n[q_sl][..., 1] * dy) / nz[q_sl]
+        with np.errstate(invalid="ignore"):
+            miss_p = np.abs(zq - (zp + slope_p))
+            miss_q = np.abs(zp - (zq - slope_q))
+        contour = same & (miss_p > depth_tol) & (miss_q > depth_tol)
+        edge = boundary | crease | contour
+        lines[p_sl] |= edge
+        lines[q_sl] |= edge
+    return lines
+
+
+def _dilate(mask: np.ndarray, radius: int) -> np.ndarray:
+    out = mask.copy()
+    for _ in range(radius):
+        grown = out.copy()
+        grown[1:] |= out[:-1]
+        grown[:-1] |= out[1:]
+        grown[:, 1:] |= out[:, :-1]
+        grown[:, :-1] |= out[:, 1:]
+        out = grown
+    return out
+
+
+def difference_image(prev: np.ndarray | None, cur: np.ndarray) -> np.ndarray:
+    """|I_prev - I_cur| of two uint8 diagrams (255 = white paper), as uint8.
+
+    The unchanged paper is 0 (black) and the strokes that appear or disappear
+    between the two steps are bright. Step 0 has no previous diagram: pass
+    `prev=None` and it is compared with a blank (all white) page, so its
+    difference image is the first diagram's ink, 255 - I_0.
+    """
+    cur = np.asarray(cur)
+    if prev is None:
+        prev = np.full_like(cur, 255)
+    if prev.shape != cur.shape:
+        raise ValueError(f"diagrams differ in shape: {prev.shape} vs {cur.shape}")
+    return np.abs(prev.astype(np.int16) - cur.astype(np.int16)).astype(np.uint8)
