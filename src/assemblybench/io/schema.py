@@ -179,3 +179,32 @@ def read_table(path: str | Path, schema: pa.Schema | None = None) -> pd.DataFram
         if missing:
             raise ValueError(f"{path}: missing columns {missing}; rebuild it with the current code")
     return table.to_pandas()
+
+# written by the features stage: one row per assembly whose frozen features are cached
+FEATURES_INDEX = pa.schema(
+    [
+        pa.field("assembly_id", pa.string(), nullable=False),
+        pa.field("n_steps", pa.int32(), nullable=False),
+        # the cache file, relative to the features folder
+        pa.field("path", pa.string(), nullable=False),
+        pa.field("image_encoder", pa.string(), nullable=False),
+        pa.field("text_encoder", pa.string(), nullable=False),
+        pa.field("n_tokens", pa.int32(), nullable=False),  # K patches per step
+        pa.field("image_dim", pa.int32(), nullable=False),  # C
+        pa.field("text_dim", pa.int32(), nullable=False),
+        # steps without a diagram or without text in the manual (encoded as absent)
+        pa.field("missing_diagrams", pa.int32(), nullable=False),
+        pa.field("missing_texts", pa.int32(), nullable=False),
+    ]
+)
+
+# written by training: one row per epoch of one model
+TRAINING_CURVE = pa.schema(
+    [
+        pa.field("variant", pa.string(), nullable=False),
+        pa.field("model", pa.string(), nullable=False),  # "order" or "trajectory"
+        pa.field("epoch", pa.int32(), nullable=False),
+        pa.field("component", pa.string(), nullable=False),  # "total", "L_P", "L_T", ..., "val_total"
+        pa.field("value", pa.float64(), nullable=False),
+    ]
+)

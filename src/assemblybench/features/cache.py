@@ -1,0 +1,146 @@
+"""Cache of frozen per-step features: image patch tokens and text embeddings.
+
+One ``<features>/tokens/<assembly_id>.pt`` per assembly holding, in step order:
+
+* ``image``         (N, K, C) float16  tokens of the difference images
+* ``image_masked``  (N, K, C) float16  the same with 1..`mask_steps` diagrams
+  hidden (zeros there; the next visible step differenced against the last
+  visible diagram), for the multiple-parts-per-step study
+* ``visible``, ``visible_masked`` (N,) bool; ``text`` (N, E) float32 unit vectors;
+  ``has_text`` (N,) bool; ``part_ids`` list[str]
+
+plus ``index.parquet`` (``FEATURES_INDEX``). Encoding is resumable: an
+assembly whose cache file exists with the same encoder settings is skipped.
+"""
+
+from __future__ import annotations
+
+import logging
+import zlib
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import torch
+from tqdm import tqdm
+
+from ..io import schema
+from .diagrams import choose_masked_steps, difference_images, load_diagram
+from .image_encoder import ImageEncoderConfig, build_image_encoder
+from .text_encoder import TextEncoderConfig, build_text_encoder
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class FeaturesConfig:
+    image_encoder: ImageEncoderConfig = field(default_factory=ImageEncoderConfig)
+    text_encoder: TextEncoderConfig = field(default_factory=TextEncoderConfig)
+    mask_steps: int = 2  # most diagrams hidden per assembly in the masked token set
+    n_points: int = 256  # points per part fed to PointNet (subsampled from the dataset's)
+    seed: int = 0
+
+    @classmethod
+    def from_dict(cls, d: dict | None, seed: int = 0) -> "FeaturesConfig":
+        d = dict(d or {})
+        img = ImageEncoderConfig(**d.pop("image_encoder", {}) or {})
+        txt = TextEncoderConfig(**d.pop("text_encoder", {}) or {})
+        return cls(image_encoder=img, text_encoder=txt, seed=int(d.pop("seed", seed)), **d)
+
+    def signature(self) -> dict:
+        """What a cache file depends on; a mismatch means re-encoding."""
+        return {"image": asdict(self.image_encoder), "text": asdict(self.text_encoder), "mask_steps": self.mask_steps, "seed": self.seed}
+
+
+def cache_path(features_dir: str | Path, assembly_id: str) -> Path:
+    return Path(features_dir) / "tokens" / f"{assembly_id}.pt"
+
+
+def load_cached(features_dir: str | Path, assembly_id: str) -> dict:
+    path = cache_path(features_dir, assembly_id)
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no cached features for {assembly_id}; run the features stage")
+    return torch.load(path, map_location="cpu", weights_only=False)
+
+
+def _mask_rng(seed: int, assembly_id: str) -> np.random.Generator:
+    # per assembly, independent of the order in which assemblies are encoded
+    return np.random.default_rng([seed, zlib.crc32(assembly_id.encode())])
+
+
+def encode_assembly(steps: pd.DataFrame, manuals_dir: Path, image_encoder, text_encoder, cfg: FeaturesConfig) -> dict:
+    """Features of one assembly's steps (rows of STEPS sorted by step)."""
+    size = cfg.image_encoder.size
+    n = len(steps)
+    has_diagram = steps.diagram_path.notna().to_numpy()
+    blank = np.ones((size, size, 3), np.float32)
+    diagrams = np.stack([load_diagram(manuals_dir / p, size) if ok else blank for p, ok in zip(steps.diagram_path, has_diagram)])
+    visible = has_diagram.copy()
+    visible_masked = visible & choose_masked_steps(n, cfg.mask_steps, _mask_rng(cfg.seed, str(steps.assembly_id.iloc[0])))
+
+    def tokens(vis: np.ndarray) -> torch.Tensor:
+        diff = difference_images(diagrams, vis)
+        bs = cfg.image_encoder.batch_size
+        out = torch.cat([image_encoder(diff[i : i + bs]) for i in range(0, n, bs)])
+        out[torch.as_tensor(~vis)] = 0.0  # hidden steps carry no image
+        return out.to(torch.float16)
+
+    has_text = steps.text.notna().to_numpy() & (steps.text.fillna("").str.strip() != "").to_numpy()
+    texts = [t if ok else "" for t, ok in zip(steps.text, has_text)]
+    text = text_encoder(texts).float()
+    text[torch.as_tensor(~has_text)] = 0.0
+    return {
+        "part_ids": list(steps.part_id),
+        "image": tokens(visible),
+        "image_masked": tokens(visible_masked) if cfg.mask_steps > 0 else tokens(visible),
+        "visible": torch.as_tensor(visible),
+        "visible_masked": torch.as_tensor(visible_masked),
+        "text": text,
+        "has_text": torch.as_tensor(has_text),
+        "signature": cfg.signature(),
+    }
+
+
+def build_feature_cache(assembly_ids: list[str], manuals_dir: str | Path, out_dir: str | Path, cfg: FeaturesConfig, device: str = "cpu") -> pd.DataFrame:
+    """Encode every assembly's manual steps (resumable) and write ``index.parquet``."""
+    manuals_dir, out_dir = Path(manuals_dir), Path(out_dir)
+    steps_all = schema.read_table(manuals_dir / "steps.parquet", schema.STEPS)
+    missing = sorted(set(assembly_ids) - set(steps_all.assembly_id))
+    if missing:
+        raise ValueError(f"{manuals_dir / 'steps.parquet'}: no steps for assemblies {missing[:5]}...; rebuild the manuals stage")
+    image_encoder = text_encoder = None
+    rows = []
+    for aid in tqdm(assembly_ids, desc="features", unit="assembly"):
+        steps = steps_all[steps_all.assembly_id == aid].sort_values("step")
+        path = cache_path(out_dir, aid)
+        cached = torch.load(path, map_location="cpu", weights_only=False) if path.exists() else None
+        if cached is None or cached.get("signature") != cfg.signature() or cached["part_ids"] != list(steps.part_id):
+            if image_encoder is None:  # load the encoders only when something needs encoding
+                image_encoder = build_image_encoder(cfg.image_encoder, device)
+                text_encoder = build_text_encoder(cfg.text_encoder, device)
+            cached = encode_assembly(steps, manuals_dir, image_encoder, text_encoder, cfg)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(".pt.tmp")
+            torch.save(cached, tmp)
+            tmp.replace(path)
+        n_missing_img = int((~cached["visible"]).sum())
+        if n_missing_img:
+            log.warning("%s: %d step(s) have no diagram; encoded as hidden steps", aid, n_missing_img)
+        rows.append(
+            {
+                "assembly_id": aid,
+                "n_steps": len(steps),
+                "path": str(path.relative_to(out_dir)),
+                "image_encoder": cfg.image_encoder.kind,
+                "text_encoder": cfg.text_encoder.kind,
+                "n_tokens": int(cached["image"].shape[1]),
+                "image_dim": int(cached["image"].shape[2]),
+                "text_dim": int(cached["text"].shape[1]),
+                "missing_diagrams": n_missing_img,
+                "missing_texts": int((~cached["has_text"]).sum()),
+            }
+        )
+    index = pd.DataFrame(rows)
+    schema.write_table(index, out_dir / "index.parquet", schema.FEATURES_INDEX)
+    return index
