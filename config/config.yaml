@@ -1,0 +1,14 @@
+# Default scale: the whole paper, small, on 2 CPU cores (under an hour).
+# Every key is described in workflow/schemas/config.schema.yaml.
+name: default
+seed: 0
+
+dataset:
+  n_assemblies: 60
+  families: []        # empty: every procedural family, equal weights
+  imports: []         # real assembly folders: [{path: ..., format: auto}]
+  n_points: 1000
+  trajectory_steps: 12
+  splits: {train: 0.8, val: 0.1, test: 0.1}
+  max_overlap: 0.01
+  workers: 2

@@ -1,0 +1,34 @@
+rule dataset_build:
+    output:
+        DATASET_TABLES,
+    log:
+        f"{LOGS}/dataset_build.log",
+    benchmark:
+        f"{BENCH}/dataset_build.tsv"
+    params:
+        config=stage_config("dataset", "planner", "trajectory"),
+        code=code_digest("geometry", "planning", "io", "dataset"),
+        out=DATASET,
+    threads: config["dataset"]["workers"]
+    shell:
+        "assemblybench dataset --config {params.config:q} --workers {threads} --out {params.out} 2>&1 | tee {log}"
+
+
+rule dataset_stats:
+    input:
+        DATASET_TABLES,
+    output:
+        table=f"{RESULTS}/tables/dataset_stats.md",
+        csv=f"{RESULTS}/tables/dataset_stats.csv",
+        figure=f"{RESULTS}/figures/dataset_stats.png",
+        pdf=f"{RESULTS}/figures/dataset_stats.pdf",
+    log:
+        f"{LOGS}/dataset_stats.log",
+    benchmark:
+        f"{BENCH}/dataset_stats.tsv"
+    params:
+        code=code_digest("report"),
+        dataset=DATASET,
+    shell:
+        "assemblybench dataset-stats --dataset {params.dataset} --table {output.table} --csv {output.csv} "
+        "--figure {output.figure} 2>&1 | tee {log}"
