@@ -1,0 +1,36 @@
+"""Lightweight PointNet (Qi et al. 2017) part encoder, as in Image-PA / Manual-PA.
+
+Shared 1-D convolutions 3-64-64-64-128-1024 with batch norm and ReLU, a max
+pool over the points, then a linear layer to the model width D.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+
+class PointNet(nn.Module):
+    def __init__(self, out_dim: int, channels: tuple[int, ...] = (64, 64, 64, 128, 1024)):
+        super().__init__()
+        layers: list[nn.Module] = []
+        c_in = 3
+        for c in channels:
+            layers += [nn.Conv1d(c_in, c, 1), nn.BatchNorm1d(c), nn.ReLU(inplace=True)]
+            c_in = c
+        self.convs = nn.Sequential(*layers)
+        self.head = nn.Linear(c_in, out_dim)
+
+    def forward(self, points: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
+        """(B, N, P, 3) part point clouds -> (B, N, D); `mask` (B, N) bool marks real parts.
+
+        Only real parts go through the network, so padding never touches the
+        batch-norm statistics.
+        """
+        B, N, P, _ = points.shape
+        mask = torch.ones(B, N, dtype=torch.bool, device=points.device) if mask is None else mask
+        real = points[mask]  # (M, P, 3)
+        feats = self.convs(real.transpose(1, 2)).amax(dim=2)
+        out = points.new_zeros(B, N, self.head.out_features)
+        out[mask] = self.head(feats)
+        return out
