@@ -208,3 +208,17 @@ TRAINING_CURVE = pa.schema(
         pa.field("value", pa.float64(), nullable=False),
     ]
 )
+
+# written by `assemblybench evaluate-gt-sim`: true parts that fail when their
+# true trajectory is executed in the simulator, with the reason
+GT_SIM_EXCEPTIONS = pa.schema(
+    [
+        pa.field("assembly_id", pa.string(), nullable=False),
+        pa.field("step", pa.int32(), nullable=False),
+        pa.field("part_id", pa.string(), nullable=False),
+        pa.field("category", pa.string(), nullable=False),
+        pa.field("acd", pa.float64(), nullable=False),  # normalised units; +inf if no usable rollout
+        pa.field("fcd", pa.float64(), nullable=False),
+        pa.field("reason", pa.string(), nullable=False),
+    ]
+)

@@ -1,0 +1,187 @@
+"""Evaluate one assembly's predictions and roll results up into METRICS rows.
+
+``evaluate_assembly`` takes arrays in storage units (metres), changes them to
+normalised units (``units.normalise``) and computes every metric of the paper
+for that assembly. ``metric_rows`` turns a list of such results into the long
+METRICS table. Stored values are raw: chamfer distances in normalised units
+(the report multiplies them by 1e3) and PA / SR as shares in [0, 1] (the
+report multiplies by 100).
+
+Metric names (aggregate rows leave assembly_id/part_id/step/k/category null):
+
+- per part (assembly_id, part_id, step = true step, category): ``part_cd``
+  (static final-pose chamfer after matching), ``part_correct``, ``pred_step``
+  (standard setting), and with rollouts ``acd``, ``fcd``, ``sim_part_correct``.
+- per assembly (assembly_id): ``kd`` (standard setting only), ``scd``, ``pa``,
+  ``sr``, ``n_steps``, with rollouts ``sim_pa``, ``sim_sr``.
+- aggregate: ``kd``, ``scd``, ``pa``, ``sr`` (means over assemblies),
+  ``n_assemblies``, ``n_parts``, ``n_missing_parts``; with rollouts ``sim_pa``,
+  ``sim_sr``, ``acd_q25/q50/q75``, ``fcd_q25/q50/q75`` (over all parts),
+  ``n_failed_rollouts``.
+- per category (category): ``n_parts``, ``pa``, and with rollouts ``macd``,
+  ``mfcd``, ``sim_pa`` (pooled over that category's parts).
+- per step bin (step = the bin's lower edge in number of steps):
+  ``pa_by_n_steps``, ``sr_by_n_steps`` and with rollouts ``sim_pa_by_n_steps``,
+  ``sim_sr_by_n_steps``, each with ``_lo`` / ``_hi`` interval bounds, and
+  ``n_assemblies_by_n_steps``.
+- per frame (k): ``trans_err_pred_q25/q50/q75`` and with rollouts
+  ``trans_err_sim_q25/q50/q75``.
+
+In the gt_order setting the order is given, so no ``kd`` or ``pred_step`` rows
+are written.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from .breakdown import by_category, by_step_count, per_frame_bands
+from .config import MetricsConfig
+from .final_pose import match_identical_parts, part_accuracy, shape_chamfer, success
+from .ordering import kendall_tau
+from .stats import quantiles
+from .trajectory import average_chamfer, final_chamfer, trajectory_chamfers, translation_errors
+from .units import normalise
+
+
+@dataclass
+class GroundTruth:
+    """One assembly's true data, per-part arrays in true step order, metres."""
+
+    assembly_id: str
+    scale: float
+    part_ids: list[str]
+    group_ids: np.ndarray  # (N,)
+    categories: list[str]
+    points: np.ndarray  # (N, P, 3) canonical frame
+    trajectories: np.ndarray  # (N, T, 7)
+
+
+@dataclass
+class AssemblyResult:
+    """Every per-part and per-assembly value of one assembly (normalised units)."""
+
+    gt: GroundTruth
+    pred_steps: np.ndarray | None  # (N,) NaN = missing; None in gt_order
+    kd: float
+    scd: float
+    part_cd: np.ndarray  # (N,)
+    trans_err_pred: np.ndarray  # (N, T)
+    acd: np.ndarray | None = None  # (N,) +inf for failed rollouts
+    fcd: np.ndarray | None = None
+    trans_err_sim: np.ndarray | None = None
+    sim_failed: np.ndarray | None = None  # (N,) bool
+
+
+def evaluate_assembly(gt: GroundTruth, pred_trajectories: np.ndarray, pred_steps: np.ndarray | None, cfg: MetricsConfig, executed: np.ndarray | None = None, executed_failed: np.ndarray | None = None) -> AssemblyResult:
+    """All metrics of one assembly.
+
+    pred_trajectories (N, T, 7) in true step order, NaN rows for parts with no
+    prediction; pred_steps (N,) predicted step of each part (NaN if missing;
+    None in the gt_order setting); executed (N, T, 7) rollout poses and
+    executed_failed (N,) parts whose rollout blew up or is missing.
+    """
+    n, T = gt.trajectories.shape[:2]
+    if pred_trajectories.shape != (n, T, 7):
+        raise ValueError(f"{gt.assembly_id}: predicted trajectories {pred_trajectories.shape}, expected {(n, T, 7)}")
+    others = [pred_trajectories] + ([executed] if executed is not None else [])
+    norm = normalise(gt.points, gt.trajectories, gt.scale, *others)
+    P, G, pred = norm.points, norm.trajectories[0], norm.trajectories[1]
+    groups = gt.group_ids if cfg.match_identical_parts else np.arange(n)
+
+    kd = float("nan")
+    if pred_steps is not None:
+        kd = kendall_tau(np.arange(n), pred_steps, groups if cfg.match_identical_parts else None)
+    scd = shape_chamfer(P, pred[:, -1], G[:, -1])
+    part_cd, partner = match_identical_parts(P, pred[:, -1], G[:, -1], groups, cfg.match_clamp)
+    result = AssemblyResult(gt=gt, pred_steps=pred_steps, kd=kd, scd=scd, part_cd=part_cd, trans_err_pred=translation_errors(pred, G, partner))
+
+    if executed is not None:
+        ex = norm.trajectories[2]
+        failed = np.asarray(executed_failed, bool) | ~np.isfinite(ex).all(axis=(1, 2))
+        ex_final = np.where(failed[:, None], np.nan, ex[:, -1])
+        _, sim_partner = match_identical_parts(P, ex_final, G[:, -1], groups, cfg.match_clamp)
+        C = trajectory_chamfers(P, ex, G, sim_partner, failed)
+        result.acd, result.fcd = average_chamfer(C), final_chamfer(C)
+        err = translation_errors(ex, G, sim_partner)
+        err[failed] = np.nan
+        result.trans_err_sim, result.sim_failed = err, failed
+    return result
+
+
+def _row(metric: str, value: float, **keys) -> dict:
+    return {"metric": metric, "value": float(value), "assembly_id": keys.get("assembly_id"), "part_id": keys.get("part_id"), "step": keys.get("step"), "k": keys.get("k"), "category": keys.get("category")}
+
+
+def metric_rows(results: list[AssemblyResult], cfg: MetricsConfig, variant: str, setting: str, seed: int = 0) -> pd.DataFrame:
+    """The long METRICS rows of one (variant, setting) (names in the module docstring)."""
+    if not results:
+        raise ValueError(f"{variant}/{setting}: no assemblies to evaluate")
+    thr = cfg.pa_threshold
+    simulated = results[0].acd is not None
+    rows: list[dict] = []
+    per_asm = []
+    for r in results:
+        aid, ok = r.gt.assembly_id, r.part_cd <= thr
+        for i, pid in enumerate(r.gt.part_ids):
+            keys = dict(assembly_id=aid, part_id=pid, step=i, category=r.gt.categories[i])
+            rows.append(_row("part_cd", r.part_cd[i], **keys))
+            rows.append(_row("part_correct", ok[i], **keys))
+            if r.pred_steps is not None:
+                rows.append(_row("pred_step", r.pred_steps[i], **keys))
+            if simulated:
+                rows += [_row("acd", r.acd[i], **keys), _row("fcd", r.fcd[i], **keys), _row("sim_part_correct", r.fcd[i] <= thr, **keys)]
+        a = {"assembly_id": aid, "n_steps": len(r.gt.part_ids), "kd": r.kd, "scd": r.scd, "pa": part_accuracy(r.part_cd, thr), "sr": success(r.part_cd, thr)}
+        if simulated:
+            a.update(sim_pa=part_accuracy(r.fcd, thr), sim_sr=success(r.fcd, thr))
+        per_asm.append(a)
+    asm = pd.DataFrame(per_asm)
+    asm_metrics = ["n_steps", "scd", "pa", "sr"] + (["kd"] if results[0].pred_steps is not None else []) + (["sim_pa", "sim_sr"] if simulated else [])
+    for a in per_asm:
+        rows += [_row(m, a[m], assembly_id=a["assembly_id"]) for m in asm_metrics]
+
+    # aggregates: per-shape values, then the mean over shapes
+    for m in asm_metrics:
+        if m != "n_steps":
+            rows.append(_row(m, np.nanmean(asm[m]) if asm[m].notna().any() else np.nan))
+    part_cd = np.concatenate([r.part_cd for r in results])
+    rows += [_row("n_assemblies", len(results)), _row("n_parts", len(part_cd)), _row("n_missing_parts", np.isinf(part_cd).sum())]
+    categories = np.concatenate([r.gt.categories for r in results])
+    acd = fcd = None
+    if simulated:
+        acd = np.concatenate([r.acd for r in results])
+        fcd = np.concatenate([r.fcd for r in results])
+        for name, values in (("acd", acd), ("fcd", fcd)):
+            for q, v in zip(cfg.quartiles, quantiles(values, cfg.quartiles)):
+                rows.append(_row(f"{name}_q{round(q * 100)}", v))
+        rows.append(_row("n_failed_rollouts", np.concatenate([r.sim_failed for r in results]).sum()))
+
+    cats = by_category(categories, acd, fcd, part_cd <= thr, fcd <= thr if simulated else None)
+    for _, c in cats.iterrows():
+        names = ["n_parts", "pa"] + (["macd", "mfcd", "sim_pa"] if simulated else [])
+        rows += [_row(m, c[m], category=c.category) for m in names]
+
+    protocols = [("", "pa", "sr")] + ([("sim_", "sim_pa", "sim_sr")] if simulated else [])
+    for prefix, pa_col, sr_col in protocols:
+        bins = by_step_count(asm.n_steps, asm[pa_col], asm[sr_col], cfg.step_bin_edges, cfg.ci_level, cfg.bootstrap_resamples, seed)
+        for _, b in bins.iterrows():
+            for col in ("pa", "pa_lo", "pa_hi", "sr", "sr_lo", "sr_hi"):
+                rows.append(_row(f"{prefix}{col.replace('_', '_by_n_steps_') if '_' in col else col + '_by_n_steps'}", b[col], step=int(b.bin)))
+            if not prefix:
+                rows.append(_row("n_assemblies_by_n_steps", b.n, step=int(b.bin)))
+
+    bands = [("pred", [r.trans_err_pred for r in results])] + ([("sim", [r.trans_err_sim for r in results])] if simulated else [])
+    for name, errs in bands:
+        q = per_frame_bands(np.concatenate(errs), cfg.quartiles)
+        for qi, qv in enumerate(cfg.quartiles):
+            rows += [_row(f"trans_err_{name}_q{round(qv * 100)}", q[qi, k], k=k) for k in range(q.shape[1])]
+
+    frame = pd.DataFrame(rows)
+    frame.insert(0, "setting", setting)
+    frame.insert(0, "variant", variant)
+    frame["step"] = frame["step"].astype("Int32")
+    frame["k"] = frame["k"].astype("Int32")
+    return frame

@@ -1,0 +1,254 @@
+"""`assemblybench evaluate` and `evaluate-gt-sim`: the METRICS table of a variant.
+
+``evaluate`` compares one variant's predictions (and, if given, their Newton
+rollouts) with the dataset's ground truth. Every part of every evaluated
+assembly is accounted for: a part with no usable prediction or rollout counts
+as a failed part (chamfer +inf, not correct) and gets a row with its reason in
+the failures table (REJECTS schema, stage "evaluate").
+
+In the "standard" setting the predicted step of a part is the step at which it
+appears in the predictions; in "gt_order" the order is given and no KD is
+written.
+
+``evaluate-gt-sim`` runs the same simulated metrics on rollouts of the ground
+truth trajectories (variant "ground_truth"): a sanity check of the simulator.
+Its exceptions table lists every true part that does not end correct in
+simulation, with the reason.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from tqdm import tqdm
+
+from ..config import dataclass_from, load_config
+from ..io import schema
+from ..io.dataset import Dataset
+from ..metrics.config import MetricsConfig
+from ..metrics.evaluation import AssemblyResult, GroundTruth, evaluate_assembly, metric_rows
+
+log = logging.getLogger(__name__)
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("evaluate", help="static and simulated metrics of one variant")
+    p.add_argument("--dataset", required=True, help="dataset folder")
+    p.add_argument("--predictions", required=True, help="predictions table (PREDICTIONS schema)")
+    p.add_argument("--rollouts", help="rollouts table (ROLLOUTS schema); without it only static metrics")
+    p.add_argument("--out", required=True, help="METRICS table to write")
+    p.add_argument("--failures", help="failures table to write (default: <out>_failures.parquet beside --out)")
+    p.add_argument("--variant", help="evaluate this variant only (default: every variant in the table)")
+    p.add_argument("--setting", choices=["standard", "gt_order"], help="evaluate this setting only")
+    p.add_argument("--config", required=True, help="config YAML file, or its sections as JSON")
+    p.add_argument("--log", help="log file (progress also goes to stderr)")
+    p.set_defaults(func=run_evaluate)
+
+    g = subparsers.add_parser("evaluate-gt-sim", help="simulated metrics of the ground truth trajectories")
+    g.add_argument("--dataset", required=True, help="dataset folder")
+    g.add_argument("--rollouts", required=True, help="rollouts of the true trajectories (variant ground_truth)")
+    g.add_argument("--out", required=True, help="METRICS table to write")
+    g.add_argument("--exceptions", required=True, help="table of true parts that fail in simulation")
+    g.add_argument("--config", required=True, help="config YAML file, or its sections as JSON")
+    g.add_argument("--log", help="log file")
+    g.set_defaults(func=run_evaluate_gt_sim)
+
+
+# ---------------------------------------------------------------- inputs
+
+
+def ground_truth(dataset: Dataset, split: str | None) -> list[GroundTruth]:
+    """The true arrays of every assembly of `split` (all if None), parts in true step order."""
+    ids = dataset.ids(split)
+    if not ids:
+        raise ValueError(f"{dataset.root}: no assemblies in split {split!r}; set metrics.split")
+    assemblies = dataset.assemblies.set_index("assembly_id")
+    steps = dataset.steps.sort_values(["assembly_id", "step"]).groupby("assembly_id")
+    parts = dataset.parts.set_index(["assembly_id", "part_id"])
+    points = dataset.points.set_index(["assembly_id", "part_id"])
+    trajectories = dataset.trajectories.sort_values(["assembly_id", "step", "k"]).groupby("assembly_id")
+    out = []
+    for aid in ids:
+        st = steps.get_group(aid)
+        order = list(st.part_id)
+        keys = [(aid, p) for p in order]
+        traj = trajectories.get_group(aid)
+        T = int(traj.k.max()) + 1
+        if len(traj) != len(order) * T:
+            raise ValueError(f"{dataset.root}/trajectories.parquet: {aid} has {len(traj)} rows, expected {len(order)} parts x {T}; rebuild the dataset")
+        out.append(
+            GroundTruth(
+                assembly_id=aid,
+                scale=float(assemblies.loc[aid, "scale"]),
+                part_ids=order,
+                group_ids=parts.loc[keys, "group_id"].to_numpy(),
+                categories=list(st.category),
+                points=np.stack([np.stack(p) for p in points.loc[keys, "points"]]).astype(float),
+                trajectories=traj[schema.POSE_COLUMNS].to_numpy(float).reshape(len(order), T, 7),
+            )
+        )
+    return out
+
+
+def part_trajectories(gt: GroundTruth, rows: pd.DataFrame | None, what: str, path: str) -> tuple[np.ndarray, np.ndarray, list[dict]]:
+    """Per-part (N, T, 7) poses and (N,) steps from one assembly's prediction/rollout rows.
+
+    A part without exactly one usable trajectory of T poses keeps NaN and gets
+    a failure record (REJECTS row) saying why.
+    """
+    n, T = gt.trajectories.shape[:2]
+    poses = np.full((n, T, 7), np.nan)
+    steps = np.full(n, np.nan)
+    failures = []
+
+    def fail(part_id, reason):
+        failures.append({"stage": "evaluate", "assembly_id": gt.assembly_id, "part_id": part_id, "path": path, "reason": reason})
+
+    if rows is None or rows.empty:
+        for p in gt.part_ids:
+            fail(p, f"no {what} for this assembly")
+        return poses, steps, failures
+    by_part = dict(tuple(rows.groupby("part_id")))
+    for extra in sorted(set(by_part) - set(gt.part_ids)):
+        fail(extra, f"{what} names a part that is not in the assembly; ignored")
+    for i, p in enumerate(gt.part_ids):
+        r = by_part.get(p)
+        if r is None:
+            fail(p, f"no {what} for this part")
+            continue
+        if r.step.nunique() != 1:
+            fail(p, f"{what} puts this part at several steps {sorted(r.step.unique())}")
+            continue
+        r = r.sort_values("k")
+        if list(r.k) != list(range(T)):
+            fail(p, f"{what} has time steps {list(r.k)[:3]}..({len(r)} rows), expected 0..{T - 1}")
+            continue
+        pose = r[schema.POSE_COLUMNS].to_numpy(float)
+        if not np.isfinite(pose).all():
+            fail(p, f"{what} has non-finite poses")
+            continue
+        if "blown_up" in r and r.blown_up.any():
+            fail(p, f"{what} blew up in the simulator")
+            continue
+        poses[i], steps[i] = pose, r.step.iloc[0]
+    return poses, steps, failures
+
+
+# ---------------------------------------------------------------- evaluation
+
+
+def evaluate_tables(gts: list[GroundTruth], predictions: pd.DataFrame, rollouts: pd.DataFrame | None, cfg: MetricsConfig, seed: int, predictions_path: str = "", rollouts_path: str = "", variants: list[tuple[str, str]] | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """METRICS rows and failure records of every (variant, setting) to evaluate."""
+    if variants is None:
+        variants = sorted(predictions.groupby(["variant", "setting"]).groups)
+    if not variants:
+        raise ValueError(f"{predictions_path}: no predictions; run the predict stage or pass --variant and --setting")
+    frames, failures = [], []
+    for variant, setting in variants:
+        pred = predictions[(predictions.variant == variant) & (predictions.setting == setting)]
+        pred_by_asm = dict(tuple(pred.groupby("assembly_id")))
+        roll_by_asm = None
+        if rollouts is not None:
+            roll = rollouts[(rollouts.variant == variant) & (rollouts.setting == setting)]
+            roll_by_asm = dict(tuple(roll.groupby("assembly_id")))
+        known = {g.assembly_id for g in gts}
+        extra = sorted(set(pred_by_asm) - known)
+        if extra:
+            log.info("%s/%s: %d predicted assemblies are not in the evaluated split; not scored", variant, setting, len(extra))
+        results: list[AssemblyResult] = []
+        for gt in tqdm(gts, desc=f"evaluate {variant}/{setting}", unit="assembly"):
+            poses, steps, fails = part_trajectories(gt, pred_by_asm.get(gt.assembly_id), "prediction", predictions_path)
+            failures += fails
+            executed = failed = None
+            if roll_by_asm is not None:
+                executed, _, rfails = part_trajectories(gt, roll_by_asm.get(gt.assembly_id), "rollout", rollouts_path)
+                failures += rfails
+                failed = ~np.isfinite(executed).all(axis=(1, 2))
+            results.append(evaluate_assembly(gt, poses, steps if setting == "standard" else None, cfg, executed, failed))
+        frames.append(metric_rows(results, cfg, variant, setting, seed))
+        log.info("%s/%s: %s", variant, setting, _headline(frames[-1]))
+    failures_frame = pd.DataFrame(failures, columns=schema.REJECTS.names)
+    return pd.concat(frames, ignore_index=True), failures_frame
+
+
+def _headline(frame: pd.DataFrame) -> str:
+    agg = frame[frame.assembly_id.isna() & frame.category.isna() & frame.step.isna() & frame.k.isna()]
+    return ", ".join(f"{m}={v:.4g}" for m, v in zip(agg.metric, agg.value))
+
+
+def gt_sim_exceptions(results: list[AssemblyResult], failures: pd.DataFrame, threshold: float) -> pd.DataFrame:
+    """Every true part that is not correct after simulation, with its reason."""
+    reasons = {(r.assembly_id, r.part_id): r.reason for r in failures.itertuples()}
+    rows = []
+    for r in results:
+        for i, pid in enumerate(r.gt.part_ids):
+            if r.fcd[i] <= threshold:
+                continue
+            reason = reasons.get((r.gt.assembly_id, pid)) or f"final chamfer {r.fcd[i]:.4g} > {threshold}"
+            rows.append({"assembly_id": r.gt.assembly_id, "step": i, "part_id": pid, "category": r.gt.categories[i], "acd": r.acd[i], "fcd": r.fcd[i], "reason": reason})
+    return pd.DataFrame(rows, columns=schema.GT_SIM_EXCEPTIONS.names)
+
+
+# ---------------------------------------------------------------- commands
+
+
+def _setup(args) -> tuple[MetricsConfig, int]:
+    if args.log:
+        Path(args.log).parent.mkdir(parents=True, exist_ok=True)
+        handler = logging.FileHandler(args.log, mode="w")
+        handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+        logging.getLogger().addHandler(handler)
+        logging.getLogger().setLevel(logging.INFO)
+    config = load_config(args.config)
+    return dataclass_from(MetricsConfig, config.get("metrics")), int(config.get("seed", 0))
+
+
+def failures_path(out: str) -> Path:
+    out = Path(out)
+    return out.with_name(out.stem + "_failures.parquet")
+
+
+def run_evaluate(args) -> int:
+    cfg, seed = _setup(args)
+    gts = ground_truth(Dataset(args.dataset), cfg.split)
+    predictions = schema.read_table(args.predictions, schema.PREDICTIONS)
+    rollouts = schema.read_table(args.rollouts, schema.ROLLOUTS) if args.rollouts else None
+    variants = None
+    if args.variant or args.setting:
+        if not (args.variant and args.setting):
+            raise ValueError("pass both --variant and --setting, or neither")
+        variants = [(args.variant, args.setting)]
+    metrics, failures = evaluate_tables(gts, predictions, rollouts, cfg, seed, args.predictions, args.rollouts or "", variants)
+    schema.write_table(metrics, args.out, schema.METRICS)
+    schema.write_table(failures, args.failures or failures_path(args.out), schema.REJECTS)
+    log.info("wrote %s (%d rows) and %d failure records", args.out, len(metrics), len(failures))
+    return 0
+
+
+def run_evaluate_gt_sim(args) -> int:
+    cfg, seed = _setup(args)
+    gts = ground_truth(Dataset(args.dataset), cfg.split)
+    rollouts = schema.read_table(args.rollouts, schema.ROLLOUTS)
+    rollouts = rollouts[rollouts.variant == "ground_truth"]
+    settings = sorted(rollouts.setting.unique()) or ["gt_order"]
+    frames, exceptions = [], []
+    for setting in settings:
+        roll = rollouts[rollouts.setting == setting]
+        roll_by_asm = dict(tuple(roll.groupby("assembly_id")))
+        results, failures = [], []
+        for gt in tqdm(gts, desc=f"evaluate ground truth in simulation ({setting})", unit="assembly"):
+            executed, _, fails = part_trajectories(gt, roll_by_asm.get(gt.assembly_id), "rollout", args.rollouts)
+            failures += fails
+            # the true trajectories are the "prediction": static metrics are exact by construction
+            results.append(evaluate_assembly(gt, gt.trajectories.copy(), None, cfg, executed, ~np.isfinite(executed).all(axis=(1, 2))))
+        frames.append(metric_rows(results, cfg, "ground_truth", setting, seed))
+        exceptions.append(gt_sim_exceptions(results, pd.DataFrame(failures, columns=schema.REJECTS.names), cfg.pa_threshold))
+        log.info("ground_truth/%s: %s", setting, _headline(frames[-1]))
+    schema.write_table(pd.concat(frames, ignore_index=True), args.out, schema.METRICS)
+    table = pd.concat(exceptions, ignore_index=True)
+    schema.write_table(table, args.exceptions, schema.GT_SIM_EXCEPTIONS)
+    log.info("wrote %s and %s (%d exceptions)", args.out, args.exceptions, len(table))
+    return 0
