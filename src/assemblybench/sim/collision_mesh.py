@@ -1,0 +1,84 @@
+"""Collision geometry: the real part meshes, decimated only where Newton's CPU path needs it.
+
+Without CUDA Newton has no signed-distance fields and collides triangle meshes
+directly; above roughly 2.5k triangles per part that produced spurious
+penetrations of several millimetres on collision-free paths. A mesh with more
+than ``max_triangles`` faces is therefore decimated by quadric edge collapse
+(``fast_simplification`` through trimesh) to ``max_triangles``, and the error
+this introduces is measured as the symmetric Hausdorff distance between the two
+surfaces, estimated from ``n_samples`` area-uniform samples on each.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+from scipy.spatial import cKDTree
+
+
+@dataclass
+class CollisionMesh:
+    vertices: np.ndarray  # (V, 3) float64, the part's canonical frame, metres
+    faces: np.ndarray  # (F, 3) int32
+    n_faces_original: int
+    hausdorff: float  # metres; 0 when the mesh was not decimated
+
+    @property
+    def decimated(self) -> bool:
+        return len(self.faces) < self.n_faces_original
+
+
+def surface_hausdorff(a: trimesh.Trimesh, b: trimesh.Trimesh, n_samples: int = 20000, seed: int = 0) -> float:
+    """Sampled symmetric Hausdorff distance max(max_a d(a, B), max_b d(b, A)).
+
+    Distances are from samples of one surface to the closest *point on the
+    other surface* (trimesh's exact point-triangle query), so the estimate is
+    a lower bound that converges as ``n_samples`` grows.
+    """
+    rng = np.random.default_rng(seed)
+    pa = trimesh.sample.sample_surface(a, n_samples, seed=int(rng.integers(2**31)))[0]
+    pb = trimesh.sample.sample_surface(b, n_samples, seed=int(rng.integers(2**31)))[0]
+    return max(_one_sided(pa, b), _one_sided(pb, a))
+
+
+def _one_sided(points: np.ndarray, mesh: trimesh.Trimesh) -> float:
+    # candidates from vertex distance first, the exact query only for the worst ones (the query is slow)
+    tree = cKDTree(mesh.vertices)
+    approx, _ = tree.query(points)
+    worst = points[np.argsort(approx)[-2000:]]
+    _, dist, _ = trimesh.proximity.closest_point(mesh, worst)
+    return float(np.max(dist))
+
+
+_CACHE: dict[tuple[str, int], CollisionMesh] = {}
+
+
+def mesh_key(mesh: trimesh.Trimesh) -> str:
+    h = hashlib.sha1(np.ascontiguousarray(mesh.vertices, dtype=np.float64).tobytes())
+    h.update(np.ascontiguousarray(mesh.faces, dtype=np.int64).tobytes())
+    return h.hexdigest()
+
+
+def collision_mesh(mesh: trimesh.Trimesh, max_triangles: int) -> CollisionMesh:
+    """The mesh Newton collides with, decimated to at most ``max_triangles`` faces (cached)."""
+    key = (mesh_key(mesh), int(max_triangles))
+    if key in _CACHE:
+        return _CACHE[key]
+    n = len(mesh.faces)
+    if n <= max_triangles:
+        out = CollisionMesh(np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int32), n, 0.0)
+    else:
+        simple = mesh.simplify_quadric_decimation(face_count=int(max_triangles))
+        if len(simple.faces) == 0:
+            raise ValueError(f"decimating a {n}-triangle mesh to {max_triangles} failed; raise sim.max_triangles")
+        out = CollisionMesh(
+            np.asarray(simple.vertices, float),
+            np.asarray(simple.faces, np.int32),
+            n,
+            surface_hausdorff(mesh, simple),
+        )
+    _CACHE[key] = out
+    return out

@@ -1,0 +1,102 @@
+"""Simulator settings of the physics-aware evaluation, mirroring the ``sim:`` config section.
+
+The paper's table of simulator settings names the parameters of the simulator it
+used; this is how each maps onto Newton 1.8 (``newton.ModelBuilder.ShapeConfig``
+unless said otherwise):
+
+=============== ========================================= =====================================
+paper           value                                     Newton
+=============== ========================================= =====================================
+gravity         0                                         ``ModelBuilder(gravity=(0, 0, 0))``
+substeps        60 per trajectory interval                solver steps of ``dt / substeps``
+ka              0 (adhesion distance)                     ``ShapeConfig.ka``
+kd              1000 (contact damping)                    ``ShapeConfig.kd``
+ke              1e5 (contact elastic stiffness)           ``ShapeConfig.ke``
+kf              0 (friction stiffness)                    ``ShapeConfig.kf``
+mu              0 (friction coefficient)                  ``ShapeConfig.mu``
+restitution     0                                         ``ShapeConfig.restitution``
+thickness       1e-5                                      ``ShapeConfig.margin`` (surface offset)
+(none)          contact detection distance                ``ShapeConfig.gap``
+=============== ========================================= =====================================
+
+``ke``, ``kd``, ``kf`` and ``ka`` are penalty-contact parameters: only
+``SolverSemiImplicit`` (and Featherstone) read them. ``SolverXPBD`` resolves
+contacts as position constraints and reads only ``mu`` (and ``restitution``
+when restitution is enabled), so with XPBD the paper's penalty values are
+recorded but inert. ``friction_override`` replaces ``mu`` and ``kf`` by
+Newton's defaults (``mu = 1``, ``kf = 1000``) for the friction ablation.
+
+Lengths (``thickness``, ``gap``, ``max_substep_motion``) are in *simulation
+units*: every scene is scaled so that its assembly's longest side is
+``unit_length`` (10, Assemble-Them-All's normalisation, where the paper's
+penalty parameters were chosen), simulated, and scaled back to metres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+
+# Newton 1.8's ShapeConfig defaults for the friction ablation
+NEWTON_DEFAULT_MU = 1.0
+NEWTON_DEFAULT_KF = 1000.0
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    device: str = "auto"  # "auto" (cuda when present, else cpu), "cpu", "cuda", "cuda:0"
+    solver: str = "xpbd"  # "xpbd" or "semi_implicit"
+    dt: float = 0.1  # seconds per trajectory interval (the paper's Delta t)
+    substeps: int = 60
+    gravity: float = 0.0
+    ka: float = 0.0
+    kd: float = 1000.0
+    ke: float = 100000.0
+    kf: float = 0.0
+    mu: float = 0.0
+    restitution: float = 0.0
+    thickness: float = 1e-5  # Newton's margin, simulation units
+    gap: float = 0.02  # contact detection distance, simulation units
+    density: float = 1000.0  # per cubic simulation unit
+    friction_override: bool = False  # True: Newton's default mu and kf instead of the paper's 0
+    unit_length: float = 10.0  # longest side of the assembly in simulation units
+    max_triangles: int = 2500  # collision meshes above this are decimated
+    max_substep_motion: float = 0.02  # simulation units a vertex may move per substep
+    collide_every: int = 1  # substeps between collision-detection passes
+    xpbd_iterations: int = 2
+    contact_tolerance: float = 0.005  # separation (sim units) below which an interval counts as in contact
+    blowup_jump_factor: float = 3.0  # executed motion > factor * commanded + slack * part size: blown up
+    blowup_jump_slack: float = 0.25
+    blowup_far_factor: float = 3.0  # farther than factor * scene size from the scene centre: blown up
+    batch_size: int = 64  # worlds per Newton model
+    resolve_steps: int = 200  # substeps of the interpenetration post-processing
+    resolve_dt: float = 0.2  # seconds the post-processing runs
+
+    @property
+    def effective_mu(self) -> float:
+        return NEWTON_DEFAULT_MU if self.friction_override else self.mu
+
+    @property
+    def effective_kf(self) -> float:
+        return NEWTON_DEFAULT_KF if self.friction_override else self.kf
+
+    @classmethod
+    def from_dict(cls, section: dict | None) -> "SimConfig":
+        """Build from the ``sim:`` config section; unknown keys are an error naming the key."""
+        section = dict(section or {})
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(section) - known)
+        if unknown:
+            raise ValueError(f"sim config: unknown keys {unknown}; known keys are {sorted(known)}")
+        return cls(**section)
+
+    def with_(self, **changes) -> "SimConfig":
+        return replace(self, **changes)
+
+
+def resolve_device(device: str) -> str:
+    """``auto`` -> ``cuda`` when warp sees a CUDA device, else ``cpu``."""
+    if device != "auto":
+        return device
+    import warp as wp
+
+    return "cuda" if wp.get_cuda_device_count() > 0 else "cpu"
