@@ -4,7 +4,7 @@
 rollouts) with the dataset's ground truth. Every part of every evaluated
 assembly is accounted for: a part with no usable prediction or rollout counts
 as a failed part (chamfer +inf, not correct) and gets a row with its reason in
-the failures table (REJECTS schema, stage "evaluate").
+the failures table (REJECTS schema, stage "evaluate:<variant>/<setting>").
 
 In the "standard" setting the predicted step of a part is the step at which it
 appears in the predictions; in "gt_order" the order is given and no KD is
@@ -93,11 +93,12 @@ def ground_truth(dataset: Dataset, split: str | None) -> list[GroundTruth]:
     return out
 
 
-def part_trajectories(gt: GroundTruth, rows: pd.DataFrame | None, what: str, path: str) -> tuple[np.ndarray, np.ndarray, list[dict]]:
+def part_trajectories(gt: GroundTruth, rows: pd.DataFrame | None, what: str, path: str, stage: str = "evaluate") -> tuple[np.ndarray, np.ndarray, list[dict]]:
     """Per-part (N, T, 7) poses and (N,) steps from one assembly's prediction/rollout rows.
 
     A part without exactly one usable trajectory of T poses keeps NaN and gets
-    a failure record (REJECTS row) saying why.
+    a failure record (REJECTS row; `stage` names the variant and setting)
+    saying why.
     """
     n, T = gt.trajectories.shape[:2]
     poses = np.full((n, T, 7), np.nan)
@@ -105,7 +106,7 @@ def part_trajectories(gt: GroundTruth, rows: pd.DataFrame | None, what: str, pat
     failures = []
 
     def fail(part_id, reason):
-        failures.append({"stage": "evaluate", "assembly_id": gt.assembly_id, "part_id": part_id, "path": path, "reason": reason})
+        failures.append({"stage": stage, "assembly_id": gt.assembly_id, "part_id": part_id, "path": path, "reason": reason})
 
     if rows is None or rows.empty:
         for p in gt.part_ids:
@@ -160,11 +161,12 @@ def evaluate_tables(gts: list[GroundTruth], predictions: pd.DataFrame, rollouts:
             log.info("%s/%s: %d predicted assemblies are not in the evaluated split; not scored", variant, setting, len(extra))
         results: list[AssemblyResult] = []
         for gt in tqdm(gts, desc=f"evaluate {variant}/{setting}", unit="assembly"):
-            poses, steps, fails = part_trajectories(gt, pred_by_asm.get(gt.assembly_id), "prediction", predictions_path)
+            stage = f"evaluate:{variant}/{setting}"
+            poses, steps, fails = part_trajectories(gt, pred_by_asm.get(gt.assembly_id), "prediction", predictions_path, stage)
             failures += fails
             executed = failed = None
             if roll_by_asm is not None:
-                executed, _, rfails = part_trajectories(gt, roll_by_asm.get(gt.assembly_id), "rollout", rollouts_path)
+                executed, _, rfails = part_trajectories(gt, roll_by_asm.get(gt.assembly_id), "rollout", rollouts_path, stage)
                 failures += rfails
                 failed = ~np.isfinite(executed).all(axis=(1, 2))
             results.append(evaluate_assembly(gt, poses, steps if setting == "standard" else None, cfg, executed, failed))
@@ -240,7 +242,7 @@ def run_evaluate_gt_sim(args) -> int:
         roll_by_asm = dict(tuple(roll.groupby("assembly_id")))
         results, failures = [], []
         for gt in tqdm(gts, desc=f"evaluate ground truth in simulation ({setting})", unit="assembly"):
-            executed, _, fails = part_trajectories(gt, roll_by_asm.get(gt.assembly_id), "rollout", args.rollouts)
+            executed, _, fails = part_trajectories(gt, roll_by_asm.get(gt.assembly_id), "rollout", args.rollouts, f"evaluate-gt-sim:ground_truth/{setting}")
             failures += fails
             # the true trajectories are the "prediction": static metrics are exact by construction
             results.append(evaluate_assembly(gt, gt.trajectories.copy(), None, cfg, executed, ~np.isfinite(executed).all(axis=(1, 2))))

@@ -1,0 +1,166 @@
+"""End to end: tiny dataset, predictions and rollouts tables -> the evaluate stage."""
+
+import argparse
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from assemblybench.io import schema
+from assemblybench.stages.evaluate import failures_path, run_evaluate, run_evaluate_gt_sim
+
+T = 3
+CUBE = (np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float) - 0.25) * 0.02  # 2 cm, metres
+SCALE = 2.0  # normalised = 2 x metres (the metrics do not check it against the bbox)
+
+
+def straight(start, end):
+    """T poses, identity rotation, translation from start to end."""
+    t = np.linspace(start, end, T)
+    return np.concatenate([np.tile([1.0, 0, 0, 0], (T, 1)), t], axis=1)
+
+
+# assembly A: base + two identical bolts; B: base + plate; C is in the train split
+TRUE = {
+    "A": [("base", 0, "stationary", straight([0, 0, 0], [0, 0, 0])),
+          ("bolt1", 1, "translational", straight([0.1, 0, 0.3], [0.1, 0, 0.05])),
+          ("bolt2", 1, "translational", straight([-0.1, 0, 0.3], [-0.1, 0, 0.05]))],
+    "B": [("base", 0, "stationary", straight([0, 0, 0], [0, 0, 0])),
+          ("plate", 1, "insertion", straight([0, 0.2, 0.1], [0, 0, 0.1]))],
+    "C": [("base", 0, "stationary", straight([0, 0, 0], [0, 0, 0])),
+          ("plate", 1, "insertion", straight([0, 0.2, 0.1], [0, 0, 0.1]))],
+}
+
+
+def pose_rows(aid, step, part, traj, **extra):
+    return [{"assembly_id": aid, "step": step, "k": k, "part_id": part, **dict(zip(schema.POSE_COLUMNS, traj[k])), **extra} for k in range(T)]
+
+
+def write_dataset(root):
+    asm, parts, points, trajs, steps = [], [], [], [], []
+    for aid, plist in TRUE.items():
+        asm.append({"assembly_id": aid, "source": "synthetic", "family": "test", "n_parts": len(plist), "split": "train" if aid == "C" else "test", "seed": 0, "scale": SCALE, "plan_time_s": 0.0})
+        for step, (pid, group, cat, traj) in enumerate(plist):
+            parts.append({"assembly_id": aid, "part_id": pid, "name": pid, "kind": None, "group_id": group, "mesh_path": f"meshes/{aid}/{pid}.obj", "extent_x": 0.02, "extent_y": 0.02, "extent_z": 0.02, "volume": 1e-6, "n_points": len(CUBE)})
+            points.append({"assembly_id": aid, "part_id": pid, "points": CUBE.tolist()})
+            steps.append({"assembly_id": aid, "step": step, "part_id": pid, "category": cat, "text": None, "diagram_path": None, "segmentation_path": None, "flag": None})
+            trajs += pose_rows(aid, step, pid, traj)
+    for name, rows, sch in [("assemblies", asm, schema.ASSEMBLIES), ("parts", parts, schema.PARTS), ("points", points, schema.POINTS), ("trajectories", trajs, schema.TRAJECTORIES), ("steps", steps, schema.STEPS)]:
+        schema.write_table(pd.DataFrame(rows), root / f"{name}.parquet", sch)
+
+
+def traj_of(aid, pid):
+    return next(t for p, _, _, t in TRUE[aid] if p == pid)
+
+
+@pytest.fixture
+def tables(tmp_path):
+    write_dataset(tmp_path / "dataset")
+    keys = dict(variant="full", setting="standard")
+    # A: bolts swapped (identical, so correct); B: no prediction at all (rejected upstream)
+    pred = pose_rows("A", 0, "base", traj_of("A", "base"), **keys)
+    pred += pose_rows("A", 1, "bolt2", traj_of("A", "bolt1"), **keys)
+    pred += pose_rows("A", 2, "bolt1", traj_of("A", "bolt2"), **keys)
+    # gt_order: perfect predictions of both assemblies
+    for aid in "AB":
+        for step, (pid, _, _, traj) in enumerate(TRUE[aid]):
+            pred += pose_rows(aid, step, pid, traj, variant="full", setting="gt_order")
+    schema.write_table(pd.DataFrame(pred), tmp_path / "pred.parquet", schema.PREDICTIONS)
+    # rollouts of the standard setting: base pushed 5 mm along z, bolt2 exact, bolt1 blew up
+    base = traj_of("A", "base").copy()
+    base[:, 6] += 0.005
+    roll = pose_rows("A", 0, "base", base, contact=False, blown_up=False, **keys)
+    roll += pose_rows("A", 1, "bolt2", traj_of("A", "bolt1"), contact=True, blown_up=False, **keys)
+    roll += pose_rows("A", 2, "bolt1", traj_of("A", "bolt2"), contact=True, blown_up=True, **keys)
+    schema.write_table(pd.DataFrame(roll), tmp_path / "roll.parquet", schema.ROLLOUTS)
+    return tmp_path
+
+
+def args_for(tmp, **kw):
+    base = dict(dataset=str(tmp / "dataset"), predictions=str(tmp / "pred.parquet"), rollouts=str(tmp / "roll.parquet"), out=str(tmp / "metrics.parquet"), failures=None, variant=None, setting=None, config=json.dumps({"seed": 0, "metrics": {"bootstrap_resamples": 50}}), log=str(tmp / "evaluate.log"))
+    base.update(kw)
+    return argparse.Namespace(**base)
+
+
+def agg(frame, setting, metric, **keys):
+    sel = (frame.setting == setting) & (frame.metric == metric)
+    for col in ("assembly_id", "part_id", "step", "k", "category"):
+        sel &= frame[col].isna() if col not in keys else frame[col] == keys[col]
+    values = frame[sel].value
+    assert len(values) == 1, f"{metric} {keys}: {len(values)} rows"
+    return values.iloc[0]
+
+
+def per_part(frame, setting, metric, assembly_id, part_id):
+    sel = (frame.setting == setting) & (frame.metric == metric) & (frame.assembly_id == assembly_id) & (frame.part_id == part_id)
+    assert sel.sum() == 1
+    return frame[sel].value.iloc[0]
+
+
+def test_evaluate_stage_end_to_end(tables):
+    assert run_evaluate(args_for(tables)) == 0
+    m = schema.read_table(tables / "metrics.parquet", schema.METRICS)
+    assert set(m.variant) == {"full"} and set(m.setting) == {"standard", "gt_order"}
+    assert "C" not in set(m.assembly_id.dropna())
+
+    # standard: A is right (bolts interchangeable), B has no predictions
+    assert agg(m, "standard", "pa", assembly_id="A") == 1.0
+    assert agg(m, "standard", "kd", assembly_id="A") == pytest.approx(1.0)
+    assert agg(m, "standard", "kd", assembly_id="B") == 0.0
+    assert agg(m, "standard", "pa") == 0.5 and agg(m, "standard", "sr") == 0.5
+    assert agg(m, "standard", "kd") == pytest.approx(0.5)
+    assert agg(m, "standard", "n_missing_parts") == 2 and agg(m, "standard", "n_parts") == 5
+    assert agg(m, "standard", "scd", assembly_id="A") == pytest.approx(0.0, abs=1e-12)
+    assert per_part(m, "standard", "pred_step", "A", "bolt1") == 2
+
+    # simulated: base off by 5 mm = 0.01 normalised -> CD = 2e-4 at every frame
+    assert per_part(m, "standard", "acd", "A", "base") == pytest.approx(2e-4)
+    assert per_part(m, "standard", "fcd", "A", "bolt2") == pytest.approx(0.0, abs=1e-12)
+    assert per_part(m, "standard", "fcd", "A", "bolt1") == np.inf
+    assert agg(m, "standard", "sim_pa", assembly_id="A") == pytest.approx(2 / 3)
+    assert agg(m, "standard", "sim_pa") == pytest.approx(1 / 3) and agg(m, "standard", "sim_sr") == 0.0
+    # FCD over the 5 parts: [0, 2e-4, inf, inf, inf]
+    assert agg(m, "standard", "fcd_q25") == pytest.approx(2e-4) and agg(m, "standard", "fcd_q50") == np.inf
+    assert agg(m, "standard", "n_failed_rollouts") == 3
+    assert agg(m, "standard", "pa", category="translational") == 1.0
+    assert agg(m, "standard", "pa", category="insertion") == 0.0
+    assert agg(m, "standard", "sim_pa", category="stationary") == 0.5
+    assert agg(m, "standard", "pa_by_n_steps", step=2) == 0.0 and agg(m, "standard", "pa_by_n_steps", step=3) == 1.0
+    assert agg(m, "standard", "trans_err_pred_q50", k=0) == pytest.approx(0.0)
+
+    # gt_order: perfect, no ordering metric
+    assert agg(m, "gt_order", "pa") == 1.0 and agg(m, "gt_order", "sr") == 1.0
+    assert not ((m.setting == "gt_order") & (m.metric == "kd")).any()
+
+    f = schema.read_table(failures_path(tables / "metrics.parquet"), schema.REJECTS)
+    assert (f.stage == "evaluate:full/gt_order").sum() == 5  # no rollouts of gt_order: every part fails
+    f = f[f.stage == "evaluate:full/standard"]
+    reasons = {(r.assembly_id, r.part_id): r.reason for r in f[f.path.str.endswith("pred.parquet")].itertuples()}
+    assert reasons == {("B", "base"): "no prediction for this assembly", ("B", "plate"): "no prediction for this assembly"}
+    assert "blew up" in f[(f.assembly_id == "A") & (f.part_id == "bolt1")].reason.iloc[0]
+    assert (tables / "evaluate.log").read_text().count("standard") >= 1
+
+
+def test_evaluate_gt_sim_lists_exceptions(tables):
+    rows = []
+    for aid in "AB":
+        for step, (pid, _, _, traj) in enumerate(TRUE[aid]):
+            traj = traj.copy()
+            if pid == "plate":
+                traj[:, 5] += 0.05  # stuck 5 cm short: fails
+            rows += pose_rows(aid, step, pid, traj, variant="ground_truth", setting="gt_order", contact=False, blown_up=False)
+    schema.write_table(pd.DataFrame(rows), tables / "gt_roll.parquet", schema.ROLLOUTS)
+    args = argparse.Namespace(dataset=str(tables / "dataset"), rollouts=str(tables / "gt_roll.parquet"), out=str(tables / "gt.parquet"), exceptions=str(tables / "gt_exc.parquet"), config=json.dumps({"metrics": {"bootstrap_resamples": 50}}), log=None)
+    assert run_evaluate_gt_sim(args) == 0
+    m = schema.read_table(tables / "gt.parquet", schema.METRICS)
+    assert agg(m, "gt_order", "sim_pa") == pytest.approx(0.75) and agg(m, "gt_order", "sim_sr") == 0.5
+    assert agg(m, "gt_order", "pa") == 1.0
+    exc = schema.read_table(tables / "gt_exc.parquet", schema.GT_SIM_EXCEPTIONS)
+    assert list(exc.part_id) == ["plate"] and exc.assembly_id.iloc[0] == "B"
+    assert exc.reason.iloc[0].startswith("final chamfer")
+
+
+def test_evaluate_refuses_unknown_config_keys(tables):
+    with pytest.raises(ValueError, match="unknown config keys"):
+        run_evaluate(args_for(tables, config=json.dumps({"metrics": {"pa_treshold": 0.02}})))
