@@ -67,3 +67,54 @@ properties:
         minimum: 1
         default: 2
         description: Processes used to generate and plan assemblies.
+
+  metrics:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: Static and simulated metrics (KD, SCD, PA, SR, ACD, FCD), all in normalised units (assembly scale).
+    properties:
+      split:
+        type: [string, "null"]
+        default: test
+        description: Split whose assemblies are evaluated; null evaluates every assembly.
+      pa_threshold:
+        type: number
+        exclusiveMinimum: 0
+        default: 0.01
+        description: A part is correct when its chamfer distance (normalised units) is at most this (Manual-PA).
+      match_identical_parts:
+        type: boolean
+        default: true
+        description: Match parts of one identical-part group (Hungarian on chamfer) before PA, SR, ACD, FCD and KD.
+      match_clamp:
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0
+        description: Matching cost is min(chamfer, match_clamp), as in Manual-PA.
+      quartiles:
+        type: array
+        items: {type: number, minimum: 0, maximum: 1}
+        default: [0.25, 0.5, 0.75]
+        description: Quantiles reported for ACD, FCD and the per-frame translation error.
+      step_bin_edges:
+        type: array
+        items: {type: integer, minimum: 2}
+        default: [2, 3, 4, 5, 6, 8, 10, 13, 17]
+        description: Lower edges of the number-of-steps bins for PA and SR vs number of steps; the last bin is open.
+      ci_level:
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+        default: 0.95
+        description: Confidence level of the intervals (bootstrap for PA, Wilson for SR).
+      bootstrap_resamples:
+        type: integer
+        minimum: 10
+        default: 1000
+        description: Bootstrap resamples of assemblies for the PA interval of each step bin.
+      text_effect_bins:
+        type: integer
+        minimum: 1
+        default: 10
+        description: Log-spaced bins of the no-text part chamfer in the text-effect data.
