@@ -222,3 +222,47 @@ GT_SIM_EXCEPTIONS = pa.schema(
         pa.field("reason", pa.string(), nullable=False),
     ]
 )
+
+
+# ---- written by the manuals stage
+
+PART_NAMES = pa.schema(
+    [
+        pa.field("assembly_id", pa.string(), nullable=False),
+        pa.field("part_id", pa.string(), nullable=False),
+        pa.field("step", pa.int32(), nullable=False),  # assembly order
+        # similar parts (bounding-box extents within the tolerance) share a group and its name
+        pa.field("group", pa.int32(), nullable=False),
+        pa.field("name", pa.string(), nullable=False),
+        # "kind" (generator part kind), "shape" (geometric classifier) or "vlm"
+        pa.field("source", pa.string(), nullable=False),
+    ]
+)
+
+CAMERA_RANKING = pa.schema(
+    [
+        pa.field("assembly_id", pa.string(), nullable=False),
+        pa.field("camera", pa.string(), nullable=False),
+        pa.field("azimuth_deg", pa.float64(), nullable=False),
+        pa.field("elevation_deg", pa.float64(), nullable=False),
+        # S_c = sum over parts of the max-normalised visibility score
+        pa.field("score", pa.float64(), nullable=False),
+        pa.field("rank", pa.int32(), nullable=False),  # 0 = the manual's camera
+    ]
+)
+
+# written by `assemblybench evaluate-text-effect`: median per-part chamfer gain of
+# the full model over a no-text variant, per log-spaced bin of the no-text chamfer
+TEXT_EFFECT = pa.schema(
+    [
+        pa.field("setting", pa.string(), nullable=False),
+        pa.field("variant", pa.string(), nullable=False),  # the full model
+        pa.field("ablation", pa.string(), nullable=False),  # the variant without text
+        pa.field("bin_lo", pa.float64(), nullable=False),  # normalised chamfer units
+        pa.field("bin_hi", pa.float64(), nullable=False),
+        pa.field("bin_centre", pa.float64(), nullable=False),
+        pa.field("n", pa.int64(), nullable=False),  # parts in the bin
+        pa.field("median_diff", pa.float64(), nullable=False),  # median CD_ablation - CD_full
+        pa.field("median_rel_diff", pa.float64(), nullable=False),  # median (CD_ablation - CD_full) / CD_ablation
+    ]
+)
