@@ -4,9 +4,9 @@ Without CUDA Newton has no signed-distance fields and collides triangle meshes
 directly; above roughly 2.5k triangles per part that produced spurious
 penetrations of several millimetres on collision-free paths. A mesh with more
 than ``max_triangles`` faces is therefore decimated by quadric edge collapse
-(``fast_simplification`` through trimesh) to ``max_triangles``, and the error
-this introduces is measured as the symmetric Hausdorff distance between the two
-surfaces, estimated from ``n_samples`` area-uniform samples on each.
+(``fast_simplification`` through trimesh), as few faces as keep the error under
+a bound (see `collision_mesh`). The error is the symmetric Hausdorff distance
+between the two surfaces, estimated from area-uniform samples on each.
 """
 
 from __future__ import annotations
@@ -62,23 +62,29 @@ def mesh_key(mesh: trimesh.Trimesh) -> str:
     return h.hexdigest()
 
 
-def collision_mesh(mesh: trimesh.Trimesh, max_triangles: int) -> CollisionMesh:
-    """The mesh Newton collides with, decimated to at most ``max_triangles`` faces (cached)."""
-    key = (mesh_key(mesh), int(max_triangles))
+def collision_mesh(mesh: trimesh.Trimesh, max_triangles: int, max_error: float = 0.005) -> CollisionMesh:
+    """The mesh Newton collides with (cached).
+
+    A mesh of at most ``max_triangles`` faces is used as it is. A finer one is
+    decimated to ``max_triangles``, then 2x, 4x, ... that many faces, and the
+    first result whose sampled Hausdorff error is at most ``max_error`` times
+    the part's bounding-box diagonal is used; if none is, the original mesh is
+    kept (slower, but a coarse socket would close its clearance).
+    """
+    key = (mesh_key(mesh), int(max_triangles), float(max_error))
     if key in _CACHE:
         return _CACHE[key]
     n = len(mesh.faces)
-    if n <= max_triangles:
-        out = CollisionMesh(np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int32), n, 0.0)
-    else:
-        simple = mesh.simplify_quadric_decimation(face_count=int(max_triangles))
-        if len(simple.faces) == 0:
-            raise ValueError(f"decimating a {n}-triangle mesh to {max_triangles} failed; raise sim.max_triangles")
-        out = CollisionMesh(
-            np.asarray(simple.vertices, float),
-            np.asarray(simple.faces, np.int32),
-            n,
-            surface_hausdorff(mesh, simple),
-        )
+    out = CollisionMesh(np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int32), n, 0.0)
+    tolerance = max_error * float(np.linalg.norm(np.ptp(mesh.vertices, axis=0)))
+    target = int(max_triangles)
+    while target < n:
+        simple = mesh.simplify_quadric_decimation(face_count=target)
+        if 0 < len(simple.faces) < n:
+            err = surface_hausdorff(mesh, simple)
+            if err <= tolerance:
+                out = CollisionMesh(np.asarray(simple.vertices, float), np.asarray(simple.faces, np.int32), n, err)
+                break
+        target *= 2
     _CACHE[key] = out
     return out

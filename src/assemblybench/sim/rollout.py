@@ -156,7 +156,7 @@ class _MeshBank:
     def get(self, mesh: trimesh.Trimesh, factor: float):
         import newton
 
-        cm = collision_mesh(mesh, self.config.max_triangles)
+        cm = collision_mesh(mesh, self.config.max_triangles, self.config.max_decimation_error)
         key = (id(cm), float(factor))
         if key not in self.meshes:
             self.meshes[key] = newton.Mesh(
@@ -280,7 +280,7 @@ def _prepare(task: RolloutTask, config: SimConfig) -> dict:
     factor = config.unit_length * task.scale
     traj_sim = scaled_pose(traj, factor)
     traj_sim[:, :4] = quat_normalize(traj_sim[:, :4])
-    moving = collision_mesh(task.moving_mesh, config.max_triangles)
+    moving = collision_mesh(task.moving_mesh, config.max_triangles, config.max_decimation_error)
     verts_sim = moving.vertices * factor
     # the scene's extent, for the "far outside" test
     pts = [verts_sim @ pose_to_matrix(p)[:3, :3].T + p[4:] for p in traj_sim[[0, -1]]]
