@@ -13,6 +13,9 @@ dataset:
   max_overlap: 0.01
   workers: 2
 
+bench:
+  dataset_assemblies: 12
+
 metrics:
   split: test
   pa_threshold: 0.01

@@ -10,6 +10,7 @@ import sys
 # Each module registers its own subcommands; the order is the pipeline's.
 STAGE_MODULES = [
     "assemblybench.stages.dataset",
+    "assemblybench.stages.bench",
 ]
 
 

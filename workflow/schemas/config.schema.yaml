@@ -68,6 +68,17 @@ properties:
         default: 2
         description: Processes used to generate and plan assemblies.
 
+  bench:
+    type: object
+    default: {}
+    description: Sizes of the speed measurements run by `snakemake bench`.
+    properties:
+      dataset_assemblies:
+        type: integer
+        minimum: 1
+        default: 12
+        description: Fresh assemblies generated and planned to measure throughput.
+
   metrics:
     type: object
     default: {}
