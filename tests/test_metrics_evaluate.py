@@ -164,3 +164,22 @@ def test_evaluate_gt_sim_lists_exceptions(tables):
 def test_evaluate_refuses_unknown_config_keys(tables):
     with pytest.raises(ValueError, match="unknown config keys"):
         run_evaluate(args_for(tables, config=json.dumps({"metrics": {"pa_treshold": 0.02}})))
+
+
+def test_text_effect_from_two_metrics_tables(tables):
+    from assemblybench.stages.evaluate import run_text_effect
+
+    assert run_evaluate(args_for(tables)) == 0
+    full = schema.read_table(tables / "metrics.parquet", schema.METRICS)
+    ablation = full.copy()
+    ablation["variant"] = "wo_text"
+    sel = ablation.metric == "part_cd"
+    ablation.loc[sel, "value"] = ablation.loc[sel, "value"] + 0.01  # every part 0.01 worse without text
+    schema.write_table(ablation, tables / "ablation.parquet", schema.METRICS)
+    args = argparse.Namespace(full=str(tables / "metrics.parquet"), ablation=str(tables / "ablation.parquet"), out=str(tables / "te.parquet"), config=json.dumps({"metrics": {"text_effect_bins": 1}}), log=None)
+    assert run_text_effect(args) == 0
+    te = schema.read_table(tables / "te.parquet", schema.TEXT_EFFECT)
+    # standard: A's 3 parts are finite (B's are missing: +inf, left out); gt_order: all 5 parts
+    assert dict(zip(te.setting, te.n)) == {"gt_order": 5, "standard": 3}
+    np.testing.assert_allclose(te.median_diff, 0.01)
+    assert set(te.variant) == {"full"} and set(te.ablation) == {"wo_text"}

@@ -10,6 +10,9 @@ In the "standard" setting the predicted step of a part is the step at which it
 appears in the predictions; in "gt_order" the order is given and no KD is
 written.
 
+``evaluate-text-effect`` compares the static per-part chamfer of the full
+model with that of its no-text variant (the appendix's text-effect figure).
+
 ``evaluate-gt-sim`` runs the same simulated metrics on rollouts of the ground
 truth trajectories (variant "ground_truth"): a sanity check of the simulator.
 Its exceptions table lists every true part that does not end correct in
@@ -28,6 +31,7 @@ from tqdm import tqdm
 from ..config import dataclass_from, load_config
 from ..io import schema
 from ..io.dataset import Dataset
+from ..metrics.breakdown import text_effect
 from ..metrics.config import MetricsConfig
 from ..metrics.evaluation import AssemblyResult, GroundTruth, evaluate_assembly, metric_rows
 
@@ -55,6 +59,14 @@ def register(subparsers) -> None:
     g.add_argument("--config", required=True, help="config YAML file, or its sections as JSON")
     g.add_argument("--log", help="log file")
     g.set_defaults(func=run_evaluate_gt_sim)
+
+    t = subparsers.add_parser("evaluate-text-effect", help="per-part chamfer gain of the full model over its no-text variant")
+    t.add_argument("--full", required=True, help="METRICS table of the full model")
+    t.add_argument("--ablation", required=True, help="METRICS table of the variant without text")
+    t.add_argument("--out", required=True, help="TEXT_EFFECT table to write")
+    t.add_argument("--config", required=True, help="config YAML file, or its sections as JSON")
+    t.add_argument("--log", help="log file")
+    t.set_defaults(func=run_text_effect)
 
 
 # ---------------------------------------------------------------- inputs
@@ -253,4 +265,34 @@ def run_evaluate_gt_sim(args) -> int:
     table = pd.concat(exceptions, ignore_index=True)
     schema.write_table(table, args.exceptions, schema.GT_SIM_EXCEPTIONS)
     log.info("wrote %s and %s (%d exceptions)", args.out, args.exceptions, len(table))
+    return 0
+
+
+def text_effect_table(full: pd.DataFrame, ablation: pd.DataFrame, n_bins: int) -> pd.DataFrame:
+    """TEXT_EFFECT rows of every setting the two METRICS tables share."""
+    frames = []
+    for setting in sorted(set(full.setting) & set(ablation.setting)):
+        def part_cd(m):
+            rows = m[(m.setting == setting) & (m.metric == "part_cd")]
+            return rows.set_index(["assembly_id", "part_id"]).value
+        effect = text_effect(part_cd(full), part_cd(ablation), n_bins)
+        effect.insert(0, "ablation", ablation.variant.iloc[0])
+        effect.insert(0, "variant", full.variant.iloc[0])
+        effect.insert(0, "setting", setting)
+        frames.append(effect)
+    if not frames:
+        raise ValueError("the two metrics tables share no setting; evaluate both variants in the same settings")
+    return pd.concat(frames, ignore_index=True)
+
+
+def run_text_effect(args) -> int:
+    cfg, _ = _setup(args)
+    full = schema.read_table(args.full, schema.METRICS)
+    ablation = schema.read_table(args.ablation, schema.METRICS)
+    for path, m in ((args.full, full), (args.ablation, ablation)):
+        if m.variant.nunique() != 1:
+            raise ValueError(f"{path}: expected the metrics of one variant, found {sorted(m.variant.unique())}")
+    table = text_effect_table(full, ablation, cfg.text_effect_bins)
+    schema.write_table(table, args.out, schema.TEXT_EFFECT)
+    log.info("wrote %s (%d bins)", args.out, len(table))
     return 0
