@@ -26,3 +26,30 @@ metrics:
   ci_level: 0.95
   bootstrap_resamples: 1000
   text_effect_bins: 10
+
+manuals:
+  sizes: [224, 512]
+  table_size: 224
+  score_size: 224
+  azimuths_deg: [45.0, 135.0, 225.0, 315.0]
+  elevations_deg: [35.264, -35.264]
+  up_axis: z
+  margin: 0.06
+  crease_deg: 35.0
+  depth_tol: 0.004
+  supersample: 2
+  line_width: 1.0
+  visibility_lambda: 0.05
+  keep_all_cameras: false
+  group_tol: 0.05
+  contact_frac: 0.02
+  twist_min_deg: 15.0
+  writer: template    # "openai": an OpenAI-compatible server, see manuals.llm
+  llm:
+    base_url: null    # null: $OPENAI_BASE_URL
+    model: gpt-4.1
+    api_key_env: OPENAI_API_KEY
+    base_url_env: OPENAI_BASE_URL
+    timeout_s: 60.0
+    max_retries: 2
+    temperature: 0.0

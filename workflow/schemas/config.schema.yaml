@@ -129,3 +129,107 @@ properties:
         minimum: 1
         default: 10
         description: Log-spaced bins of the no-text part chamfer in the text-effect data.
+
+  manuals:
+    type: object
+    default: {}
+    description: Instruction manuals - line-art diagrams, camera choice, part names, step texts, HTML pages.
+    additionalProperties: false
+    properties:
+      sizes:
+        type: array
+        items: {type: integer, minimum: 32}
+        default: [224, 512]
+        description: Output diagram sizes in pixels (square); every size is rendered at supersample times and downsampled.
+      table_size:
+        type: integer
+        default: 224
+        description: The size (one of sizes) whose diagram and segmentation paths go into steps.parquet; the others lie beside them in diagrams/<assembly>/<size>/.
+      score_size:
+        type: integer
+        minimum: 32
+        default: 224
+        description: Resolution of the part-index maps whose pixel counts choose the camera.
+      azimuths_deg:
+        type: array
+        items: {type: number}
+        default: [45.0, 135.0, 225.0, 315.0]
+        description: Camera azimuths about the world up axis, degrees.
+      elevations_deg:
+        type: array
+        items: {type: number, minimum: -89, maximum: 89}
+        default: [35.264, -35.264]
+        description: Camera elevations above the horizontal, degrees (35.264 is true isometric; negative looks from below).
+      up_axis:
+        type: string
+        enum: [x, y, z]
+        default: z
+        description: World up axis of the dataset (above/below in the texts, the cameras' elevation).
+      margin:
+        type: number
+        minimum: 0
+        default: 0.06
+        description: White border around the assembled object, fraction of the half picture.
+      crease_deg:
+        type: number
+        exclusiveMinimum: 0
+        maximum: 180
+        default: 35.0
+        description: Neighbouring normals further apart than this draw a crease line.
+      depth_tol:
+        type: number
+        exclusiveMinimum: 0
+        default: 0.004
+        description: Depth jump (fraction of the picture width) beyond the tangent-plane prediction that draws an occluding contour.
+      supersample:
+        type: integer
+        minimum: 1
+        default: 2
+        description: Render at this multiple of the output size, then box-filter the lines down.
+      line_width:
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0
+        description: Line width in output pixels.
+      visibility_lambda:
+        type: number
+        exclusiveMinimum: 0
+        default: 0.05
+        description: lambda of the camera score s = log(1 + lambda n_A) + log(1 + lambda n_F).
+      keep_all_cameras:
+        type: boolean
+        default: false
+        description: Also write every camera's diagrams (diagrams/<assembly>/cameras/<camera>/); off keeps only the chosen camera's.
+      group_tol:
+        type: number
+        minimum: 0
+        default: 0.05
+        description: Relative tolerance on sorted bounding-box extents for similar parts (one group, one name).
+      contact_frac:
+        type: number
+        exclusiveMinimum: 0
+        default: 0.02
+        description: Distance, as a fraction of the assembly's size, under which two parts touch (the parts a step names).
+      twist_min_deg:
+        type: number
+        minimum: 0
+        default: 15.0
+        description: Turns smaller than this along a trajectory are not mentioned in the text.
+      writer:
+        type: string
+        enum: [template, openai]
+        default: template
+        description: Who names parts and writes step texts - template (geometry and seeded phrasings, offline) or openai (an OpenAI-compatible chat-completions server with the paper's prompts).
+      llm:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: The chat-completions server used when writer is openai.
+        properties:
+          base_url: {type: ["string", "null"], default: null, description: "Server URL up to /v1; null reads the variable named by base_url_env."}
+          model: {type: string, default: gpt-4.1, description: "Model name sent with every request."}
+          api_key_env: {type: string, default: OPENAI_API_KEY, description: "Environment variable holding the API key (never put keys in the config)."}
+          base_url_env: {type: string, default: OPENAI_BASE_URL, description: "Environment variable read when base_url is null."}
+          timeout_s: {type: number, exclusiveMinimum: 0, default: 60.0, description: "Seconds per request."}
+          max_retries: {type: integer, minimum: 0, default: 2, description: "Retries of a failed request."}
+          temperature: {type: number, minimum: 0, default: 0.0, description: "Sampling temperature."}

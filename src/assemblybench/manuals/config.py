@@ -10,7 +10,7 @@ from .writers import ChatConfig
 
 @dataclass
 class ManualsConfig:
-    seed: int = 0  # varies the wording of the step texts
+    seed: int = 0  # the workflow seed; varies the wording of the step texts
     sizes: list[int] = field(default_factory=lambda: [224, 512])  # output diagram sizes (px, square)
     table_size: int = 224  # the size whose paths go into steps.parquet
     score_size: int = 224  # resolution of the pixel counts for the camera choice
@@ -31,9 +31,10 @@ class ManualsConfig:
     llm: ChatConfig = field(default_factory=ChatConfig)
 
     @classmethod
-    def from_dict(cls, section: dict | None) -> "ManualsConfig":
+    def from_dict(cls, section: dict | None, seed: int = 0) -> "ManualsConfig":
+        """From the config's `manuals:` section; `seed` is the workflow's top-level seed."""
         section = dict(section or {})
-        known = {f.name for f in fields(cls)}
+        known = {f.name for f in fields(cls)} - {"seed"}
         unknown = sorted(set(section) - known)
         if unknown:
             raise ValueError(f"config manuals: unknown keys {unknown}; known keys are {sorted(known)}")
@@ -41,7 +42,7 @@ class ManualsConfig:
         llm_known = {f.name for f in fields(ChatConfig)}
         if set(llm) - llm_known:
             raise ValueError(f"config manuals.llm: unknown keys {sorted(set(llm) - llm_known)}")
-        cfg = cls(**section, llm=ChatConfig(**llm))
+        cfg = cls(**section, seed=seed, llm=ChatConfig(**llm))
         if cfg.table_size not in cfg.sizes:
             raise ValueError(f"config manuals.table_size={cfg.table_size} must be one of manuals.sizes={cfg.sizes}")
         return cfg

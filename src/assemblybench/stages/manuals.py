@@ -1,0 +1,54 @@
+"""`assemblybench manuals`: render the instruction manuals of a dataset folder."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import time
+from pathlib import Path
+
+from ..config import load_config
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..manuals.build import build_manuals
+    from ..manuals.config import ManualsConfig
+
+    handlers: list[logging.Handler] = [logging.StreamHandler(sys.stderr)]
+    if args.log:
+        Path(args.log).parent.mkdir(parents=True, exist_ok=True)
+        handlers.append(logging.FileHandler(args.log))
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s", handlers=handlers, force=True)
+    config = load_config(args.config) if args.config else {}
+    cfg = ManualsConfig.from_dict(config.get("manuals"), seed=int(config.get("seed", 0)))
+    start = time.perf_counter()
+    tables = build_manuals(args.dataset, args.out, cfg, progress=not args.no_progress)
+    steps = tables["steps"]
+    logging.getLogger("assemblybench.manuals").info(
+        "%d assemblies, %d steps, %d flagged steps, %d rejects in %.1f s -> %s",
+        steps.assembly_id.nunique(), len(steps), int(steps.flag.notna().sum()), len(tables["rejects"]),
+        time.perf_counter() - start, args.out,
+    )  # fmt: skip
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("manuals", help="render diagrams, choose cameras, name parts, write step texts and pages")
+    p.add_argument("--dataset", required=True, help="dataset folder (assemblies.parquet, parts.parquet, ...)")
+    p.add_argument("--out", required=True, help="manuals folder to write")
+    p.add_argument("--config", default=None, help="config YAML file, or its sections as JSON; `seed` and `manuals:` are used")
+    p.add_argument("--log", default=None, help="also write the log here")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="assemblybench")
+    register(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
