@@ -24,11 +24,15 @@ def _to_trimesh(man: "m3d.Manifold") -> trimesh.Trimesh:
     return trimesh.Trimesh(np.asarray(mesh.vert_properties)[:, :3], np.asarray(mesh.tri_verts), process=True)
 
 
-def block_with_hole(size=(0.1, 0.1, 0.05), hole_radius=0.015, segments=48) -> trimesh.Trimesh:
-    """Block centred on the z axis, bottom at z = 0, with a through hole along z (world frame)."""
+def block_with_hole(size=(0.1, 0.1, 0.05), hole_radius=0.015, segments=48, square=False) -> trimesh.Trimesh:
+    """Block centred on the z axis, bottom at z = 0, with a through hole along z (world frame):
+    round of radius `hole_radius`, or square of half width `hole_radius`."""
     sx, sy, sz = size
     block = m3d.Manifold.cube([sx, sy, sz], center=True).translate([0, 0, sz / 2])
-    hole = m3d.Manifold.cylinder(sz * 3, hole_radius, hole_radius, segments, center=True).translate([0, 0, sz / 2])
+    if square:
+        hole = m3d.Manifold.cube([2 * hole_radius, 2 * hole_radius, sz * 3], center=True).translate([0, 0, sz / 2])
+    else:
+        hole = m3d.Manifold.cylinder(sz * 3, hole_radius, hole_radius, segments, center=True).translate([0, 0, sz / 2])
     return _to_trimesh(block - hole)
 
 
@@ -63,11 +67,15 @@ def _task(fixed_world: list[trimesh.Trimesh], moving_world: trimesh.Trimesh, lif
     )
 
 
-def peg_in_hole_task(offset=(0.0, 0.0, 0.0), clearance=0.001, box_peg=False, start_height=0.06, T=12) -> RolloutTask:
-    """Peg (radius 15 mm - clearance) inserted from `start_height` above to 5 mm above the
-    block's bottom face (hole radius 15 mm, block 0.1 x 0.1 x 0.05 m)."""
-    block = block_with_hole()
-    p = peg(radius=0.015 - clearance, box=box_peg)
+def peg_in_hole_task(
+    offset=(0.0, 0.0, 0.0), clearance=0.001, box_peg=False, start_height=0.06, T=12, segments=48
+) -> RolloutTask:
+    """Peg (radius, or half width, 15 mm - clearance) inserted from `start_height` above to
+    5 mm above the block's bottom face (block 0.1 x 0.1 x 0.05 m, hole radius 15 mm, or
+    a square hole of half width 15 mm for the box peg).
+    `segments` per circle sets the triangle count (48: ~400 in all, 256: ~2k)."""
+    block = block_with_hole(segments=segments, square=box_peg)
+    p = peg(radius=0.015 - clearance, box=box_peg, segments=segments)
     p.apply_translation([0, 0, 0.005 + 0.03])  # assembled: peg bottom 5 mm above the block's bottom
     return _task([block], p, (0, 0, start_height), offset, T)
 

@@ -1,0 +1,39 @@
+# Newton rollouts of predicted and true trajectories (ROLLOUTS tables).
+
+
+rule simulate_rollouts:
+    input:
+        DATASET_TABLES,
+        predictions=f"{RESULTS}/predictions/{{variant}}/{{setting}}.parquet",
+    output:
+        f"{RESULTS}/simulation/{{variant}}/{{setting}}.parquet",
+    log:
+        f"{LOGS}/simulate_rollouts/{{variant}}/{{setting}}.log",
+    benchmark:
+        f"{BENCH}/simulate_rollouts/{{variant}}/{{setting}}.tsv"
+    params:
+        config=stage_config("sim"),
+        code=code_digest("sim", "stages/simulate", "io"),
+        dataset=DATASET,
+    threads: config["sim"]["workers"]
+    shell:
+        "assemblybench simulate --dataset {params.dataset} --predictions {input.predictions} "
+        "--out {output} --config {params.config:q} --log {log}"
+
+
+rule simulate_ground_truth:
+    input:
+        DATASET_TABLES,
+    output:
+        f"{RESULTS}/simulation/ground_truth.parquet",
+    log:
+        f"{LOGS}/simulate_ground_truth.log",
+    benchmark:
+        f"{BENCH}/simulate_ground_truth.tsv"
+    params:
+        config=stage_config("sim"),
+        code=code_digest("sim", "stages/simulate", "io"),
+        dataset=DATASET,
+    threads: config["sim"]["workers"]
+    shell:
+        "assemblybench simulate-gt --dataset {params.dataset} --out {output} --config {params.config:q} --log {log}"
