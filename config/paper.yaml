@@ -53,3 +53,28 @@ manuals:
     timeout_s: 60.0
     max_retries: 2
     temperature: 0.0
+
+sim:
+  device: auto
+  solver: xpbd
+  dt: 0.1
+  substeps: 60
+  gravity: 0.0
+  ka: 0.0
+  kd: 1000.0
+  ke: 100000.0
+  kf: 0.0
+  mu: 0.0
+  restitution: 0.0
+  thickness: 1.0e-5
+  gap: 0.02
+  friction_override: false
+  unit_length: 10.0
+  max_triangles: 2500
+  max_decimation_error: 0.005
+  max_substep_motion: 0.02
+  collide_every: 1
+  batch_size: 2048
+  split: test
+  chunk_assemblies: 64
+  workers: 1

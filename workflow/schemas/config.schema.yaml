@@ -233,3 +233,41 @@ properties:
           timeout_s: {type: number, exclusiveMinimum: 0, default: 60.0, description: "Seconds per request."}
           max_retries: {type: integer, minimum: 0, default: 2, description: "Retries of a failed request."}
           temperature: {type: number, minimum: 0, default: 0.0, description: "Sampling temperature."}
+
+  sim:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: Newton rollouts of predicted steps (the paper's simulator table; lengths in simulation units, where the assembly's longest side is unit_length).
+    properties:
+      device: {type: string, default: auto, description: "auto (cuda when warp sees one, else cpu), cpu, cuda or cuda:N."}
+      solver: {type: string, enum: [xpbd, semi_implicit], default: xpbd, description: "Newton solver; semi_implicit is the penalty solver that reads ke, kd, kf, ka."}
+      dt: {type: number, exclusiveMinimum: 0, default: 0.1, description: "Seconds per trajectory interval (the paper's Delta t)."}
+      substeps: {type: integer, minimum: 1, default: 60, description: "Solver substeps per interval (paper: 60); raised per rollout to keep max_substep_motion."}
+      gravity: {type: number, default: 0.0, description: "Gravity along -z (paper: 0)."}
+      ka: {type: number, default: 0.0, description: "Contact adhesion distance (Newton ShapeConfig.ka)."}
+      kd: {type: number, default: 1000.0, description: "Contact damping (ShapeConfig.kd; penalty solvers only)."}
+      ke: {type: number, default: 100000.0, description: "Contact elastic stiffness (ShapeConfig.ke; penalty solvers only)."}
+      kf: {type: number, default: 0.0, description: "Contact friction stiffness (ShapeConfig.kf; paper: 0)."}
+      mu: {type: number, minimum: 0, default: 0.0, description: "Friction coefficient (ShapeConfig.mu; paper: 0)."}
+      restitution: {type: number, minimum: 0, default: 0.0, description: "Coefficient of restitution (ShapeConfig.restitution)."}
+      thickness: {type: number, minimum: 0, default: 1.0e-5, description: "The paper's shape thickness = Newton's ShapeConfig.margin, simulation units."}
+      gap: {type: number, exclusiveMinimum: 0, default: 0.02, description: "Contact detection distance (ShapeConfig.gap), simulation units."}
+      density: {type: number, exclusiveMinimum: 0, default: 1000.0, description: "Density of every part per cubic simulation unit."}
+      friction_override: {type: boolean, default: false, description: "Ablation - use Newton's default mu (1.0) and kf (1000) instead of the paper's 0."}
+      unit_length: {type: number, exclusiveMinimum: 0, default: 10.0, description: "Scenes are scaled so the assembly's longest side is this many units (Assemble-Them-All's 10)."}
+      max_triangles: {type: integer, minimum: 100, default: 2500, description: "Collision meshes with more triangles are decimated (first try this many faces)."}
+      max_decimation_error: {type: number, minimum: 0, default: 0.005, description: "Largest accepted Hausdorff error of a decimated collision mesh, fraction of the part's bounding-box diagonal; otherwise the mesh is kept."}
+      max_substep_motion: {type: number, exclusiveMinimum: 0, default: 0.02, description: "Largest vertex motion per substep, simulation units; faster rollouts get more substeps."}
+      collide_every: {type: integer, minimum: 1, default: 1, description: "Substeps between collision-detection passes."}
+      xpbd_iterations: {type: integer, minimum: 1, default: 2, description: "XPBD constraint iterations per substep."}
+      contact_tolerance: {type: number, minimum: 0, default: 0.005, description: "Separation (simulation units) under which an interval is flagged as in contact."}
+      blowup_jump_factor: {type: number, exclusiveMinimum: 0, default: 3.0, description: "An interval moving more than factor x commanded + slack x part size counts as a blow-up."}
+      blowup_jump_slack: {type: number, minimum: 0, default: 0.25, description: "See blowup_jump_factor (fraction of the part's diagonal)."}
+      blowup_far_factor: {type: number, exclusiveMinimum: 0, default: 3.0, description: "A pose farther than this x scene size from the scene centre counts as a blow-up."}
+      batch_size: {type: integer, minimum: 1, default: 64, description: "Worlds (rollouts) per Newton model."}
+      resolve_steps: {type: integer, minimum: 1, default: 200, description: "Substeps of the interpenetration post-processing."}
+      resolve_dt: {type: number, exclusiveMinimum: 0, default: 0.2, description: "Seconds the interpenetration post-processing runs."}
+      split: {type: ["string", "null"], default: test, description: "Split whose true trajectories simulate-gt replays; null for every assembly."}
+      chunk_assemblies: {type: integer, minimum: 1, default: 4, description: "Assemblies per cached chunk of the simulate stage (resumability)."}
+      workers: {type: integer, minimum: 1, default: 1, description: "Processes of the simulate stage (one chunk each)."}
