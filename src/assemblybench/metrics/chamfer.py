@@ -47,8 +47,9 @@ def relative_pose_chamfer(points: np.ndarray, poses_a: np.ndarray, poses_b: np.n
     Rb = quat_to_matrix(poses_b[ok, :4])
     ta, tb = poses_a[ok, 4:], poses_b[ok, 4:]
     # A p = Rb^T (Ra p + ta - tb);  A^-1 p = Ra^T (Rb p + tb - ta)
-    fwd = np.einsum("kji,kjl,pl->kpi", Rb, Ra, points) + np.einsum("kji,kj->ki", Rb, ta - tb)[:, None]
-    bwd = np.einsum("kji,kjl,pl->kpi", Ra, Rb, points) + np.einsum("kji,kj->ki", Ra, tb - ta)[:, None]
+    M = np.matmul(Rb.transpose(0, 2, 1), Ra)  # (K, 3, 3) relative rotations
+    fwd = points @ M.transpose(0, 2, 1) + np.matmul(Rb.transpose(0, 2, 1), (ta - tb)[..., None]).transpose(0, 2, 1)
+    bwd = points @ M + np.matmul(Ra.transpose(0, 2, 1), (tb - ta)[..., None]).transpose(0, 2, 1)
     d_f, _ = tree.query(fwd.reshape(-1, 3))
     d_b, _ = tree.query(bwd.reshape(-1, 3))
     n = len(points)
