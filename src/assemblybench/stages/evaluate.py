@@ -210,9 +210,14 @@ def gt_sim_exceptions(results: list[AssemblyResult], failures: pd.DataFrame, thr
 
 
 def _setup(args) -> tuple[MetricsConfig, int]:
+    root = logging.getLogger()
+    for h in [h for h in root.handlers if getattr(h, "evaluate_log", False)]:
+        root.removeHandler(h)  # one log file per run, also when called twice in one process
+        h.close()
     if args.log:
         Path(args.log).parent.mkdir(parents=True, exist_ok=True)
         handler = logging.FileHandler(args.log, mode="w")
+        handler.evaluate_log = True
         handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
         logging.getLogger().addHandler(handler)
         logging.getLogger().setLevel(logging.INFO)
