@@ -14,7 +14,9 @@ Metric names (aggregate rows leave assembly_id/part_id/step/k/category null):
   (standard setting), and with rollouts ``acd``, ``fcd``, ``sim_part_correct``.
 - per assembly (assembly_id): ``kd`` (standard setting only), ``scd``, ``pa``,
   ``sr``, ``n_steps``, with rollouts ``sim_pa``, ``sim_sr``.
-- aggregate: ``kd``, ``scd``, ``pa``, ``sr`` (means over assemblies),
+- aggregate: ``kd``, ``scd``, ``pa``, ``sr`` (means over assemblies; an
+  assembly with no predicted part has no shape, so its SCD is NaN and left
+  out of the SCD mean, while it counts as PA = SR = 0 and KD = 0),
   ``n_assemblies``, ``n_parts``, ``n_missing_parts``; with rollouts ``sim_pa``,
   ``sim_sr``, ``acd_q25/q50/q75``, ``fcd_q25/q50/q75`` (over all parts),
   ``n_failed_rollouts``.
