@@ -261,6 +261,7 @@ properties:
       max_substep_motion: {type: number, exclusiveMinimum: 0, default: 0.02, description: "Largest vertex motion per substep, simulation units; faster rollouts get more substeps."}
       collide_every: {type: integer, minimum: 1, default: 1, description: "Substeps between collision-detection passes."}
       xpbd_iterations: {type: integer, minimum: 1, default: 2, description: "XPBD constraint iterations per substep."}
+      isotropic_inertia: {type: boolean, default: true, description: "Give the moving part the isotropic inertia trace(I)/3 so a collision-free rollout follows the commanded rotation exactly (the true tensor precesses)."}
       contact_tolerance: {type: number, minimum: 0, default: 0.005, description: "Separation (simulation units) under which an interval is flagged as in contact."}
       blowup_jump_factor: {type: number, exclusiveMinimum: 0, default: 3.0, description: "An interval moving more than factor x commanded + slack x part size counts as a blow-up."}
       blowup_jump_slack: {type: number, minimum: 0, default: 0.25, description: "See blowup_jump_factor (fraction of the part's diagonal)."}

@@ -64,6 +64,7 @@ class SimConfig:
     max_substep_motion: float = 0.02  # simulation units a vertex may move per substep
     collide_every: int = 1  # substeps between collision-detection passes
     xpbd_iterations: int = 2
+    isotropic_inertia: bool = True  # moving part's inertia -> trace(I)/3 * identity (free motion = commanded)
     contact_tolerance: float = 0.005  # separation (sim units) below which an interval counts as in contact
     blowup_jump_factor: float = 3.0  # executed motion > factor * commanded + slack * part size: blown up
     blowup_jump_slack: float = 0.25

@@ -20,6 +20,15 @@ but the conversion below handles any offset ``model.body_com``. The
 penalty solver ``SolverSemiImplicit`` with the paper's ``ke``/``kd`` is
 selectable (``solver: semi_implicit``) for comparison; see ``bench.py``.
 
+Inertia: with the part's true inertia tensor, a free body given a constant
+angular velocity about a non-principal axis precesses (Newton integrates the
+gyroscopic term), so even a collision-free rotation drifted 0.24 degrees per
+interval from the command (2.6 degrees over a 90-degree turn of a 2 x 4 x 8 cm
+box). With ``isotropic_inertia`` (default) the moving part's inertia is
+replaced by trace(I)/3 times the identity (same mass, same mean rotational
+inertia), which makes free motion follow the command exactly; only how a
+collision turns the part changes.
+
 Units: coordinates are multiplied by ``unit_length * scale`` (the assembly's
 longest side becomes ``unit_length`` = 10) before simulation and divided after.
 
@@ -275,6 +284,9 @@ def _prepare(task: RolloutTask, config: SimConfig) -> dict:
         return {"error": f"trajectory has shape {traj.shape}; expected (T, 7)"}
     if not np.all(np.isfinite(traj)) or not np.all(np.isfinite(task.fixed_poses)):
         return {"error": "non-finite pose in the prediction"}
+    quats = np.concatenate([traj[:, :4], np.asarray(task.fixed_poses, float).reshape(-1, 7)[:, :4]])
+    if np.any(np.linalg.norm(quats, axis=1) < 1e-6):
+        return {"error": "zero quaternion in the prediction"}
     if not (np.isfinite(task.scale) and task.scale > 0):
         return {"error": f"assembly scale {task.scale} is not positive"}
     factor = config.unit_length * task.scale
@@ -329,7 +341,22 @@ def _build_model(prepared: list[dict], config: SimConfig, device: str):
         bodies.append(body)
         hausdorff.append(worst)
     model = builder.finalize(device=device)
+    if config.isotropic_inertia:
+        make_inertia_isotropic(model, bodies)
     return model, np.array(bodies), hausdorff
+
+
+def make_inertia_isotropic(model, bodies: list[int]) -> None:
+    """Replace the inertia tensor I of `bodies` by trace(I)/3 * identity (and its inverse)."""
+    inertia = model.body_inertia.numpy()
+    inv = model.body_inv_inertia.numpy()
+    for b in bodies:
+        mean = float(np.trace(inertia[b])) / 3.0
+        if mean > 0:
+            inertia[b] = np.eye(3) * mean
+            inv[b] = np.eye(3) / mean
+    model.body_inertia.assign(inertia)
+    model.body_inv_inertia.assign(inv)
 
 
 def _run_worlds(prepared: list[dict], n_sub: int, T: int, config: SimConfig) -> list[RolloutResult]:
