@@ -94,3 +94,99 @@ def real_dataset(tmp_path_factory):
     if not REAL.exists():
         pytest.skip("shared/real_assemblies not present")
     return write_dataset(tmp_path_factory.mktemp("dataset"), real_assemblies())
+
+
+from assemblybench.manuals.build import build_manuals, read_segmentation  # noqa: E402
+from assemblybench.manuals.config import ManualsConfig  # noqa: E402
+from assemblybench.stages import manuals as stage  # noqa: E402
+
+
+def bad_input_assembly() -> dict:
+    """A box; a small cube hidden inside it (invisible in every camera); a degenerate
+    mesh (all faces of zero area); a plate on top."""
+    box = trimesh.creation.box((0.1, 0.1, 0.1))
+    hidden = trimesh.creation.box((0.01, 0.01, 0.01))
+    flat = trimesh.Trimesh(vertices=[[0, 0, 0.2], [0.01, 0, 0.2], [0.02, 0, 0.2]], faces=[[0, 1, 2]], process=False)
+    plate = trimesh.creation.box((0.08, 0.08, 0.01))
+    plate.apply_translation((0, 0, 0.055))
+    return dict(id="bad", meshes=[box, hidden, flat, plate], part_ids=["box", "hidden", "flat", "plate"], kinds=[None, "cube", None, None],
+                offsets=[np.zeros(3), np.array([0, 0, 0.2]), np.array([0, 0, 0.1]), np.array([0, 0, 0.1])],
+                categories=["stationary", "insertion", "translational", "translational"])  # fmt: skip
+
+
+def _write_bad(root: Path) -> Path:
+    """Like write_dataset, but the degenerate mesh cannot go through to_canonical."""
+    import assemblybench.geometry.frames as frames
+
+    original = frames.to_canonical
+
+    def safe(mesh):
+        if mesh.area <= 0:
+            return mesh.copy(), np.array([1.0, 0, 0, 0, 0, 0, 0])
+        return original(mesh)
+
+    globals()["to_canonical"] = safe
+    try:
+        return write_dataset(root, [bad_input_assembly()])
+    finally:
+        globals()["to_canonical"] = original
+
+
+def test_bad_input_is_flagged_and_the_manual_still_builds(tmp_path):
+    dataset = _write_bad(tmp_path / "dataset")
+    out = tmp_path / "manuals"
+    tables = build_manuals(dataset, out, ManualsConfig(sizes=[64, 96], table_size=64, score_size=64), progress=False)
+    steps = tables["steps"].set_index("part_id")
+    assert "invisible in every camera" in steps.loc["hidden", "flag"]
+    assert "degenerate mesh" in steps.loc["flat", "flag"]
+    assert pd.isna(steps.loc["plate", "flag"]) and pd.isna(steps.loc["box", "flag"])
+    rejects = tables["rejects"]
+    assert set(rejects.part_id) == {"hidden", "flat"} and (rejects.stage == "manuals").all()
+    assert all(isinstance(t, str) and t for t in steps.text)
+    for rel in steps.diagram_path:
+        assert (out / rel).exists()
+    assert (out / "pages" / "bad.html").exists()
+    written = schema.read_table(out / "rejects.parquet", schema.REJECTS)
+    assert len(written) == 2
+
+
+@pytest.mark.slow
+def test_real_assemblies_end_to_end_and_resume(real_dataset, tmp_path):
+    out = tmp_path / "manuals"
+    config = json.dumps({"seed": 0, "manuals": {"sizes": [224, 512], "table_size": 224}})
+    assert stage.main(["manuals", "--dataset", str(real_dataset), "--out", str(out), "--config", config, "--log", str(tmp_path / "log.txt"), "--no-progress"]) == 0
+    steps = schema.read_table(out / "steps.parquet", schema.STEPS)
+    names = schema.read_table(out / "part_names.parquet", schema.PART_NAMES)
+    ranking = schema.read_table(out / "camera_ranking.parquet", schema.CAMERA_RANKING)
+    assert len(steps) == 2 + 2 + 11 and steps.flag.isna().all()
+    assert list(steps[steps.assembly_id == "ikea_desk_alex"].step) == list(range(11))
+    assert (steps.groupby("assembly_id").category.first() == "stationary").all()
+    # one name per group, unique within a manual, same part -> same name every step
+    for aid, frame in names.groupby("assembly_id"):
+        per_group = frame.groupby("group").name.nunique()
+        assert (per_group == 1).all() and frame.groupby("name").group.nunique().max() == 1
+    # the plug goes into the socket from above
+    plug = steps[(steps.assembly_id == "automate_00007") & (steps.part_id == "plug")].text.item()
+    plug_name = names[(names.assembly_id == "automate_00007") & (names.part_id == "plug")].name.item()
+    assert plug_name in plug and ("into" in plug or "through" in plug) and ("above" in plug or "top" in plug)
+    # ranking: 8 cameras, ranks 0..7, the chosen one is the best score
+    for aid, frame in ranking.groupby("assembly_id"):
+        assert sorted(frame["rank"]) == list(range(8))
+        assert frame.loc[frame["rank"].idxmin(), "score"] == frame.score.max()
+    # diagrams at both sizes, segmentation lossless and consistent with the step
+    from PIL import Image
+
+    for row in steps.itertuples():
+        image = np.asarray(Image.open(out / row.diagram_path))
+        seg = read_segmentation(out / row.segmentation_path)
+        assert image.shape == seg.shape == (224, 224)
+        assert (out / row.diagram_path.replace("/224/", "/512/")).exists()
+        assert seg.max() == row.step and (seg == row.step).any()
+    page = (out / "pages" / "ikea_desk_alex.html").read_text()
+    assert page.count('class="step"') == 11 and "../diagrams/ikea_desk_alex/512/step_10.png" in page
+    # resume: a second run reuses every cached assembly and rewrites nothing
+    png = out / steps.diagram_path.iloc[0]
+    stamp = png.stat().st_mtime_ns
+    build_manuals(real_dataset, out, ManualsConfig.from_dict({"sizes": [224, 512], "table_size": 224}), progress=False)
+    assert png.stat().st_mtime_ns == stamp
+    pd.testing.assert_frame_equal(schema.read_table(out / "steps.parquet"), steps)

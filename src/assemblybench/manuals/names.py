@@ -222,7 +222,8 @@ def name_parts(
             base.append(clean_name(kinds[first]))
             sources.append("kind")
         else:
-            base.append(classify_shape(shape_features(meshes[first], assembly_extent)) if len(meshes[first].faces) else "part")
+            drawable = len(meshes[first].faces) and meshes[first].area > 0
+            base.append(classify_shape(shape_features(meshes[first], assembly_extent)) if drawable else "part")
             sources.append("shape")
         sizes.append(float(np.prod(np.maximum(extents[first], 1e-9)) ** (1 / 3)))
     return groups, unique_names(base, sizes), sources

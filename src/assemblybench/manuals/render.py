@@ -14,7 +14,7 @@ G-buffer, so hidden lines are removed for free:
 
 The G-buffer is rendered at `supersample` times the output size and the line
 mask is box-filtered down, which gives clean anti-aliased lines of about
-`line_width` output pixels.
+`line_width` output pixels (at least one fully black pixel across every line).
 """
 
 from __future__ import annotations
@@ -195,9 +195,10 @@ class LineArtRenderer:
         s = self.style.supersample
         g = self.gbuffer(framing, size * s, visible)
         lines = line_mask(g, self.style.crease_deg, self.style.depth_tol * 2 * framing.half)
-        width = max(1, int(round(self.style.line_width * s / 2)))
-        if width > 1:
-            lines = _dilate(lines, width - 1)
+        # a boundary marks the pixels on both sides (2 px); one more makes sure every
+        # line covers at least one whole output pixel, whatever its alignment
+        grow = max(0, int(round(self.style.line_width * s + 1)) - 2)
+        lines = _grow(lines, grow)
         ink = lines.reshape(size, s, size, s).mean(axis=(1, 3))
         image = np.clip(np.rint(255 * (1 - ink)), 0, 255).astype(np.uint8)
         segmentation = g.part[s // 2 :: s, s // 2 :: s]
@@ -241,14 +242,13 @@ def line_mask(g: GBuffer, crease_deg: float, depth_tol: float) -> np.ndarray:
     return lines
 
 
-def _dilate(mask: np.ndarray, radius: int) -> np.ndarray:
+def _grow(mask: np.ndarray, steps: int) -> np.ndarray:
+    """Thicken lines by `steps` pixels towards the right and the bottom."""
     out = mask.copy()
-    for _ in range(radius):
+    for _ in range(steps):
         grown = out.copy()
         grown[1:] |= out[:-1]
-        grown[:-1] |= out[1:]
         grown[:, 1:] |= out[:, :-1]
-        grown[:, :-1] |= out[:, 1:]
         out = grown
     return out
 
