@@ -9,9 +9,17 @@ from __future__ import annotations
 import torch
 
 
+def squared_distances(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """(..., n, 3), (..., m, 3) -> (..., n, m) |x - y|^2; direct differences for small
+    clouds (exact, and faster than cdist on many tiny batches), cdist for large ones."""
+    if x.shape[-2] * y.shape[-2] * x[..., 0, 0].numel() <= 4_000_000:
+        return (x[..., :, None, :] - y[..., None, :, :]).square().sum(-1)
+    return torch.cdist(x, y).square()
+
+
 def chamfer(x: torch.Tensor, y: torch.Tensor, x_mask: torch.Tensor | None = None, y_mask: torch.Tensor | None = None) -> torch.Tensor:
     """Batched chamfer of (..., n, 3) and (..., m, 3) -> (...); masks (..., n)/(..., m) mark real points."""
-    d = torch.cdist(x, y).square()
+    d = squared_distances(x, y)
     if x_mask is None and y_mask is None:
         return d.min(dim=-1).values.mean(-1) + d.min(dim=-2).values.mean(-1)
     x_mask = torch.ones(x.shape[:-1], dtype=torch.bool, device=x.device) if x_mask is None else x_mask

@@ -25,7 +25,7 @@ def max_patch_similarity(parts: torch.Tensor, instructions: torch.Tensor) -> tor
     """parts (B, N, D), instructions (B, N, K, D) -> (B, N parts, N steps) cosine similarity, max over K."""
     p = F.normalize(parts, dim=-1)
     f = F.normalize(instructions, dim=-1)
-    return torch.einsum("bid,bjkd->bijk", p, f).amax(dim=-1)
+    return torch.einsum("bid,bjkd->bijk", p, f).max(dim=-1).values
 
 
 def positives(groups: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:

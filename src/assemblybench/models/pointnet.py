@@ -30,7 +30,7 @@ class PointNet(nn.Module):
         B, N, P, _ = points.shape
         mask = torch.ones(B, N, dtype=torch.bool, device=points.device) if mask is None else mask
         real = points[mask]  # (M, P, 3)
-        feats = self.convs(real.transpose(1, 2)).amax(dim=2)
+        feats = self.convs(real.transpose(1, 2)).max(dim=2).values  # max: cheaper backward than amax
         out = points.new_zeros(B, N, self.head.out_features)
         out[mask] = self.head(feats)
         return out

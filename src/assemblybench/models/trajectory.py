@@ -68,10 +68,15 @@ class TrajectoryModel(nn.Module):
         instr = instr + self.step_pe[:N][None, :, None]
         own = torch.gather(instr, 1, step_of_part[:, :, None, None].expand(B, N, K, D))  # (B, N parts, K, D)
         pooled = instr.mean(dim=2)  # (B, N steps, D)
-        memory = torch.cat([own, pooled[:, None].expand(B, N, N, D)], dim=2).reshape(B * N, K + N, D)
+        memory = torch.cat([own, pooled[:, None].expand(B, N, N, D)], dim=2)
         memory_pad = torch.cat([torch.zeros(B, N, K, dtype=torch.bool, device=mask.device),
-                                (~mask)[:, None].expand(B, N, N)], dim=2).reshape(B * N, K + N)
+                                (~mask)[:, None].expand(B, N, N)], dim=2)
+        # padded parts need no poses: decode only the real ones
+        memory, memory_pad = memory[mask], memory_pad[mask]
 
-        queries = (x[:, :, None] + self.time_pe[None, None]).reshape(B * N, self.n_times, D)
+        queries = x[mask][:, None] + self.time_pe[None]  # (M, T, D)
         h = self.time(queries, memory, memory_key_padding_mask=memory_pad)
-        return self.head(h).reshape(B, N, self.n_times, 7)
+        out = x.new_zeros(B, N, self.n_times, 7)
+        out[..., 0] = 1.0  # identity poses in the padding
+        out[mask] = self.head(h)
+        return out

@@ -1,0 +1,121 @@
+"""Training samples: one assembly's tensors in normalised units, and padded batches.
+
+Normalisation (``to_normalised`` / ``to_world``): metres are multiplied by the
+assembly's ``scale`` (longest assembled side = 1) and the world frame is moved
+so that the centre of the assembled bounding box is the origin:
+
+    p_n = (p - c) * s,   t_n = (t - c) * s,   q_n = q;   back: t = t_n / s + c.
+
+c and s describe the assembly's frame (like the metrics' normalisation), not
+its parts' poses, so they are given to the model at test time as well.
+"""
+
+from __future__ import annotations
+
+import zlib
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from ..features.cache import load_cached
+from ..geometry.transforms import apply_pose, quat_normalize
+from ..io.dataset import AssemblyRecord, Dataset
+
+
+@dataclass
+class Sample:
+    assembly_id: str
+    part_ids: list[str]  # step order
+    points: torch.Tensor  # (N, P, 3) canonical frame, normalised units
+    trajectories: torch.Tensor  # (N, T, 7) normalised
+    groups: torch.Tensor  # (N,)
+    image: torch.Tensor  # (N, K, C)
+    text: torch.Tensor  # (N, E)
+    visible: torch.Tensor  # (N,) bool
+    centre: np.ndarray  # (3,) metres
+    scale: float
+
+    @property
+    def n_parts(self) -> int:
+        return len(self.part_ids)
+
+    def canonical_points_metres(self) -> np.ndarray:
+        """(N, P, 3) the parts' canonical points in metres (for the heuristic trajectory)."""
+        return self.points.double().numpy() / self.scale
+
+
+def assembled_centre(record: AssemblyRecord) -> np.ndarray:
+    world = np.concatenate([apply_pose(p, pts) for p, pts in zip(record.final_poses(), record.points)])
+    return 0.5 * (world.min(axis=0) + world.max(axis=0))
+
+
+def to_normalised(poses: np.ndarray, centre: np.ndarray, scale: float) -> np.ndarray:
+    out = np.array(poses, dtype=float, copy=True)
+    out[..., 4:] = (out[..., 4:] - centre) * scale
+    return out
+
+
+def to_world(poses: np.ndarray, centre: np.ndarray, scale: float) -> np.ndarray:
+    out = np.array(poses, dtype=float, copy=True)
+    out[..., :4] = quat_normalize(out[..., :4])
+    out[..., 4:] = out[..., 4:] / scale + centre
+    return out
+
+
+def make_sample(record: AssemblyRecord, features: dict, n_points: int, seed: int, masked: bool) -> Sample:
+    if features["part_ids"] != record.part_ids:
+        raise ValueError(f"{record.assembly_id}: cached features list parts {features['part_ids']} but the dataset has "
+                         f"{record.part_ids}; rerun the features stage")
+    rng = np.random.default_rng([seed, zlib.crc32(record.assembly_id.encode())])
+    P = record.points.shape[1]
+    idx = rng.permutation(P)[:n_points] if P >= n_points else rng.choice(P, n_points, replace=True)
+    centre = assembled_centre(record)
+    return Sample(
+        assembly_id=record.assembly_id,
+        part_ids=list(record.part_ids),
+        points=torch.tensor(record.points[:, idx] * record.scale, dtype=torch.float32),
+        trajectories=torch.tensor(to_normalised(record.trajectories, centre, record.scale), dtype=torch.float32),
+        groups=torch.as_tensor(np.asarray(record.group_ids, dtype=np.int64)),
+        image=features["image_masked" if masked else "image"],
+        text=features["text"],
+        visible=features["visible_masked" if masked else "visible"],
+        centre=centre,
+        scale=record.scale,
+    )
+
+
+def load_samples(dataset: Dataset, features_dir, split: str, n_points: int, seed: int, masked: bool) -> list[Sample]:
+    ids = dataset.ids(split)
+    return [make_sample(dataset.load(a), load_cached(features_dir, a), n_points, seed, masked)
+            for a in tqdm(ids, desc=f"load {split}", unit="assembly", leave=False)]
+
+
+def collate(samples: list[Sample], device: str | torch.device = "cpu") -> dict[str, torch.Tensor]:
+    """Pad to the largest N of the batch; ``mask`` (B, N) marks real parts/steps."""
+    B, N = len(samples), max(s.n_parts for s in samples)
+    P = samples[0].points.shape[1]
+    T = samples[0].trajectories.shape[1]
+    K, C = samples[0].image.shape[1:]
+    E = samples[0].text.shape[1]
+    batch = {
+        "points": torch.zeros(B, N, P, 3),
+        "trajectories": torch.zeros(B, N, T, 7),
+        "groups": torch.full((B, N), -1, dtype=torch.long),
+        "image": torch.zeros(B, N, K, C),  # float32 once here, not every forward
+        "text": torch.zeros(B, N, E),
+        "visible": torch.zeros(B, N, dtype=torch.bool),
+        "mask": torch.zeros(B, N, dtype=torch.bool),
+    }
+    batch["trajectories"][..., 0] = 1.0  # identity quaternion in the padding
+    for b, s in enumerate(samples):
+        n = s.n_parts
+        batch["points"][b, :n] = s.points
+        batch["trajectories"][b, :n] = s.trajectories
+        batch["groups"][b, :n] = s.groups
+        batch["image"][b, :n] = s.image
+        batch["text"][b, :n] = s.text
+        batch["visible"][b, :n] = s.visible
+        batch["mask"][b, :n] = True
+    return {k: v.to(device) for k, v in batch.items()}

@@ -1,0 +1,48 @@
+"""Entry point of the predict stage: PREDICTIONS of one variant on the test split."""
+
+from __future__ import annotations
+
+import logging
+
+from ..io import schema
+from ..io.dataset import Dataset
+from ..models.config import load_variant
+from ..models.data import load_samples
+from ..predict import predict_variant
+from ..train import load_model, resolve_device
+from ._common_ml import add_common, read_config, set_threads, setup_logging
+
+log = logging.getLogger(__name__)
+
+
+def run_predict(args) -> None:
+    setup_logging(args.log)
+    set_threads(args.threads)
+    config = read_config(args.config)
+    seed = int(config.get("seed", 0))
+    variant = load_variant(args.variants, args.variant)
+    device = resolve_device(str(config.get("train", {}).get("device", "auto")))
+    order_model, order_spec = load_model(args.order_model, device)
+    trajectory_model, traj_spec = load_model(args.trajectory_model, device)
+    for spec, path in ((order_spec, args.order_model), (traj_spec, args.trajectory_model)):
+        if spec["variant"]["mask_steps"] != variant.mask_steps or spec["variant"]["use_text"] != variant.use_text:
+            raise ValueError(f"{path}: trained for another variant configuration than {variant.name!r}; retrain it")
+    n_points = int(traj_spec["train"]["n_points"])
+    samples = load_samples(Dataset(args.dataset), args.features, args.split, n_points, seed, variant.mask_steps > 0)
+    table = predict_variant(variant.name, order_model, trajectory_model, samples, seed, device)
+    schema.write_table(table, args.out, schema.PREDICTIONS)
+    log.info("%s: %d prediction rows for %d %s assemblies -> %s", variant.name, len(table), len(samples), args.split, args.out)
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("predict", help="predict a variant's trajectories (standard and GT-order settings)")
+    p.add_argument("--variant", required=True)
+    p.add_argument("--order-model", required=True, help="order.pt")
+    p.add_argument("--trajectory-model", required=True, help="trajectory.pt")
+    p.add_argument("--features", required=True)
+    p.add_argument("--dataset", required=True)
+    p.add_argument("--variants", required=True)
+    p.add_argument("--split", default="test")
+    p.add_argument("--out", required=True, help="predictions.parquet")
+    add_common(p)
+    p.set_defaults(func=run_predict)

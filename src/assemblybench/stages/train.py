@@ -1,0 +1,47 @@
+"""Entry point of the train stage: the order model and/or the trajectory model of one variant."""
+
+from __future__ import annotations
+
+import logging
+
+from ..io.dataset import Dataset
+from ..models.config import ModelConfig, TrainConfig, load_variant
+from ..models.data import load_samples
+from ..train import fit
+from ._common_ml import add_common, read_config, set_threads, setup_logging
+
+log = logging.getLogger(__name__)
+
+
+def run_train(args) -> None:
+    setup_logging(args.log)
+    set_threads(args.threads)
+    config = read_config(args.config)
+    seed = int(config.get("seed", 0))
+    variant = load_variant(args.variants, args.variant)
+    model_cfg = ModelConfig.from_dict(config.get("model"))
+    train_cfg = TrainConfig.from_dict(config.get("train"), seed=seed)
+    cached_mask = int((config.get("features") or {}).get("mask_steps", 2))
+    if variant.mask_steps not in (0, cached_mask):
+        raise ValueError(f"{args.variants}: variant {variant.name!r} masks up to {variant.mask_steps} diagrams but the "
+                         f"features stage caches features.mask_steps = {cached_mask}; make them equal")
+    dataset = Dataset(args.dataset)
+    masked = variant.mask_steps > 0
+    train = load_samples(dataset, args.features, "train", train_cfg.n_points, seed, masked)
+    val = load_samples(dataset, args.features, "val", train_cfg.n_points, seed, masked)
+    kinds = ["order", "trajectory"] if args.model == "all" else [args.model]
+    for kind in kinds:
+        path = fit(kind, variant, model_cfg, train_cfg, train, val, args.out)
+        log.info("%s: %s model -> %s (%d train, %d val assemblies)", variant.name, kind, path, len(train), len(val))
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("train", help="train a variant's order and/or trajectory model")
+    p.add_argument("--variant", required=True, help="row name in the variants table")
+    p.add_argument("--model", choices=["order", "trajectory", "all"], default="all")
+    p.add_argument("--features", required=True, help="features folder")
+    p.add_argument("--dataset", required=True, help="dataset folder")
+    p.add_argument("--out", required=True, help="folder for <model>.pt, <model>_last.pt, <model>_curve.parquet")
+    p.add_argument("--variants", required=True, help="config/variants.tsv")
+    add_common(p)
+    p.set_defaults(func=run_train)
