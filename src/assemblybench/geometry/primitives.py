@@ -220,7 +220,7 @@ def lobed_section(r_mean: float, lobe: float, lobes: int, segments: int = 48) ->
     return CrossSection([np.stack([rr * np.cos(phi), rr * np.sin(phi)], 1)])
 
 
-def helical(section: CrossSection, z0: float, z1: float, lead: float, deg_per_division: float = 10.0) -> Manifold:
+def helical(section: CrossSection, z0: float, z1: float, lead: float, deg_per_division: float = 12.0) -> Manifold:
     """Twisted extrusion of `section` along z: a helix that advances `lead` per turn.
 
     Sliced every `deg_per_division` degrees so a screw motion of the matching
@@ -244,8 +244,73 @@ def to_trimesh(m: Manifold) -> trimesh.Trimesh:
     mesh = m.to_mesh64()
     v = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3]
     f = np.asarray(mesh.tri_verts, dtype=np.int64)
-    tm = trimesh.Trimesh(vertices=v, faces=f, process=False)
-    return tm
+    if len(degenerate_faces(v, f)):
+        fixed = flip_degenerate_faces(v, drop_folded_pairs(v, f))
+        candidate = trimesh.Trimesh(vertices=v, faces=fixed, process=False)
+        if candidate.is_watertight:
+            candidate.remove_unreferenced_vertices()
+            return candidate
+    return trimesh.Trimesh(vertices=v, faces=f, process=False)
+
+
+def drop_folded_pairs(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Remove back-to-back pairs of zero-area triangles (a, b, c) and (a, c, b).
+
+    Their edges pair only with each other, so the rest of the surface stays closed.
+    """
+    bad = set(degenerate_faces(v, f).tolist())
+    key = {}
+    for i in bad:
+        key.setdefault(frozenset(f[i].tolist()), []).append(i)
+    drop = set()
+    for ids in key.values():
+        if len(ids) == 2:
+            drop.update(ids)
+    return np.array([tri for i, tri in enumerate(f) if i not in drop], dtype=np.int64)
+
+
+def degenerate_faces(v: np.ndarray, f: np.ndarray, rel: float = 1e-9) -> np.ndarray:
+    """Indices of sliver triangles: twice their area < rel x (longest edge)^2 (collinear corners)."""
+    p = v[f]
+    cross = np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    longest = np.max(np.linalg.norm(p - np.roll(p, 1, axis=1), axis=2), axis=1)
+    return np.flatnonzero(cross <= rel * longest**2)
+
+
+def flip_degenerate_faces(v: np.ndarray, f: np.ndarray, max_rounds: int = 10) -> np.ndarray:
+    """Remove collinear slivers that booleans leave at T-junctions by flipping their longest edge.
+
+    A sliver (a, b, c) with c on segment ab and its neighbour (b, a, d) become
+    (a, d, c) and (d, b, c): same surface, same vertices, still closed.
+    """
+    f = np.array(f, dtype=np.int64)
+    for _ in range(max_rounds):
+        bad = degenerate_faces(v, f)
+        if len(bad) == 0:
+            return f
+        edge_face = {}
+        for i, tri in enumerate(f):
+            for k in range(3):
+                edge_face[(tri[k], tri[(k + 1) % 3])] = i
+        touched = set()
+        for i in bad:
+            if i in touched:
+                continue
+            tri = f[i]
+            lengths = [np.linalg.norm(v[tri[(k + 1) % 3]] - v[tri[k]]) for k in range(3)]
+            k = int(np.argmax(lengths))
+            a, b, c = tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]
+            j = edge_face.get((b, a))
+            if j is None or j in touched:
+                continue
+            rest = [x for x in f[j] if x != a and x != b]
+            if len(rest) != 1 or rest[0] == c:
+                continue
+            d = rest[0]
+            f[i] = (a, d, c)
+            f[j] = (d, b, c)
+            touched.update((i, j))
+    return f
 
 
 def to_manifold(tm: trimesh.Trimesh) -> Manifold:

@@ -10,7 +10,7 @@ import numpy as np
 import trimesh
 
 from ..assembly import Part
-from ..primitives import to_manifold
+from ..primitives import degenerate_faces, to_manifold
 
 OVERLAP_ABS = 1e-9  # m^3 (1 mm^3)
 OVERLAP_REL = 1e-4
@@ -23,8 +23,9 @@ def part_problems(mesh: trimesh.Trimesh) -> list[str]:
         problems.append("not watertight")
     if mesh.volume <= 0:
         problems.append(f"volume {mesh.volume:.3g} <= 0")
-    if np.any(mesh.area_faces <= 1e-16):
-        problems.append(f"{int(np.sum(mesh.area_faces <= 1e-16))} degenerate faces")
+    n_bad = len(degenerate_faces(np.asarray(mesh.vertices), np.asarray(mesh.faces)))
+    if n_bad:
+        problems.append(f"{n_bad} degenerate faces")
     if len(to_manifold(mesh).decompose()) != 1:
         problems.append("more than one body")
     return problems

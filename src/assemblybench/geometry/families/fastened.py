@@ -153,7 +153,7 @@ def housing_lid(rng: np.random.Generator):
     if rng.random() < 0.5:
         # a loose block inside (a board or a motor), clear of the posts and the lip
         bx = ix - post - 2 * c
-        by = iy - 2 * c
+        by = iy - (post if six else 0.0) - 2 * c
         bh = min(uniform_mm(rng, 5, 40), h - floor - lip_h - 2 * MM)
         parts.add(box((-bx * 0.8, -by * 0.8, floor), (bx * 0.8, by * 0.8, floor + bh)), "block")
     return parts

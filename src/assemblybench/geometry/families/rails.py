@@ -76,7 +76,7 @@ def rail_slider(rng: np.random.Generator):
                         (w_top / 2, hbar + hd), (-w_top / 2, hbar + hd), (-w_bot / 2, hbar), (-wbar / 2, hbar)])
     rail = prism_x(profile, -length / 2, length / 2)
     # slider: its channel ceiling rests on the dovetail's top; flanks and bottom keep a gap >= c
-    ws = wbar * float(rng.uniform(0.8, 1.1))
+    ws = max(wbar * float(rng.uniform(0.8, 1.1)), w_top + 2 * c + uniform_mm(rng, 8, 16))
     ts = uniform_mm(rng, 6, 15)
     slope = (w_top - w_bot) / (2 * hd)
     ch = c * float(np.sqrt(1 + slope**2)) + c  # horizontal offset that gives a normal gap > c

@@ -1,0 +1,77 @@
+"""Procedural industrial assemblies: the family registry and deterministic sampling.
+
+`FAMILIES` maps a family name to its builder (rng -> parts in the assembled pose,
+metres) and a one-line description. `generate_assembly` builds one family for
+one seed and turns the whole assembly by one of the 24 axis-aligned rotations
+(drawn from the same seed), so disassembly directions vary across the data.
+Nothing here records how parts move: a separate planner finds that from the
+geometry alone.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..assembly import Assembly
+from .base import FamilySpec, axis_aligned_rotations, orient
+from .drives import gear_train, shaft_bearings, wheel_axle
+from .fastened import bolted_plates, dowel_blocks, flange_coupling, housing_lid
+from .furniture import panel_cabinet
+from .hinge import hinge
+from .rails import brackets_on_rail, rail_slider
+from .twist import bayonet, quarter_turn, threaded
+
+FAMILIES: dict[str, FamilySpec] = {
+    "bolted_plates": FamilySpec(bolted_plates, "2-3 plates clamped by hex bolts, nuts and optional washers"),
+    "shaft_bearings": FamilySpec(shaft_bearings, "housing, two bearings, grooved shaft held by open retaining rings"),
+    "gear_train": FamilySpec(gear_train, "2-4 meshing involute spur gears on shafts in a base plate"),
+    "dowel_blocks": FamilySpec(dowel_blocks, "two blocks located by dowel pins, optionally screwed"),
+    "housing_lid": FamilySpec(housing_lid, "open housing with a lipped lid, 4-6 cap screws, maybe an inner block"),
+    "brackets_on_rail": FamilySpec(brackets_on_rail, "angle brackets screwed to T-nuts in a T-slot rail"),
+    "rail_slider": FamilySpec(rail_slider, "dovetail rail with sliders behind screwed end plates"),
+    "flange_coupling": FamilySpec(flange_coupling, "two spigot-registered flanges on a bolt circle, maybe with shafts"),
+    "hinge": FamilySpec(hinge, "butt hinge: two knuckled leaves on a headed pin, maybe screwed to two blocks"),
+    "wheel_axle": FamilySpec(wheel_axle, "wheel or V-pulley on an axle in a fork with spacers and end caps"),
+    "panel_cabinet": FamilySpec(panel_cabinet, "flat-pack cabinet of panels joined by dowels, optional grooved back"),
+    "bayonet": FamilySpec(bayonet, "block with bayonet ports; caps with lugs locked in L-slots (turn, then lift)"),
+    "threaded": FamilySpec(threaded, "multi-start helical thread: jar and screw lid, or threaded plugs in a block"),
+    "quarter_turn": FamilySpec(quarter_turn, "panel on a raised frame held by quarter-turn cross-lug fasteners"),
+}
+
+ORIENTATIONS = axis_aligned_rotations()
+
+
+def generate_assembly(family: str, seed: int, assembly_id: str) -> Assembly:
+    """Build `family` for `seed`, turned by a seed-chosen axis-aligned rotation."""
+    if family not in FAMILIES:
+        raise KeyError(f"unknown assembly family {family!r}; choose from {sorted(FAMILIES)}")
+    rng = np.random.default_rng(seed)
+    parts = FAMILIES[family].build(rng).parts()
+    R = ORIENTATIONS[int(rng.integers(len(ORIENTATIONS)))]
+    return Assembly(assembly_id=assembly_id, source="synthetic", family=family, parts=orient(parts, R), seed=seed)
+
+
+def sample_assemblies(n: int, seed: int, families: list[str] | None = None,
+                      weights: dict[str, float] | None = None) -> list[tuple[str, int]]:
+    """n (family, per-assembly seed) pairs, deterministic in `seed`.
+
+    Families are dealt round-robin in a seed-shuffled order when no weights are
+    given (equal shares, counts differ by at most one); with weights they are drawn
+    i.i.d. Per-assembly seeds are distinct 31-bit integers.
+    """
+    names = list(FAMILIES) if not families else list(families)
+    unknown = [f for f in names if f not in FAMILIES]
+    if unknown:
+        raise KeyError(f"unknown assembly families {unknown}; choose from {sorted(FAMILIES)}")
+    rng = np.random.default_rng(seed)
+    if weights:
+        p = np.array([float(weights.get(f, 0.0)) for f in names])
+        if p.sum() <= 0:
+            raise ValueError("dataset.generator.family_weights gives every chosen family weight 0")
+        chosen = [names[i] for i in rng.choice(len(names), size=n, p=p / p.sum())]
+    else:
+        order = [names[i] for i in rng.permutation(len(names))]
+        chosen = [order[i % len(order)] for i in range(n)]
+        chosen = [chosen[i] for i in rng.permutation(n)]
+    seeds = rng.choice(2**31 - 1, size=n, replace=False)
+    return [(f, int(s)) for f, s in zip(chosen, seeds)]
