@@ -1,0 +1,88 @@
+"""Rollouts in Newton on a peg and a block with a hole (manifold3d): what should go in goes in,
+what passes through the block is stopped, a world in a batch equals the same world alone, and a
+collision-free rollout follows the commanded motion (translation and rotation)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+from scipy.spatial.transform import Rotation
+
+from assemblybench.geometry.frames import to_canonical
+from assemblybench.geometry.transforms import quat_angle
+from assemblybench.sim.config import SimConfig
+from assemblybench.sim.rollout import RolloutTask, rollout, rollout_batch
+from assemblybench.sim.scenes import final_error, insertion_trajectory, peg_in_hole_task
+
+pytestmark = pytest.mark.slow
+CFG = SimConfig(device="cpu")
+
+
+@pytest.fixture(scope="module")
+def cylinder_runs():
+    tasks = {
+        "straight": peg_in_hole_task(),  # 1 mm radial clearance
+        "offset_0.5mm": peg_in_hole_task(offset=(0.0005, 0, 0)),
+        "offset_5mm": peg_in_hole_task(offset=(0.005, 0, 0)),
+    }
+    results = rollout_batch(list(tasks.values()), CFG)
+    return tasks, dict(zip(tasks, results))
+
+
+def test_straight_and_within_clearance_insertions_go_in(cylinder_runs):
+    tasks, res = cylinder_runs
+    for name in ("straight", "offset_0.5mm"):
+        assert not res[name].blown_up
+        assert final_error(tasks[name], res[name].executed[-1]) < 1e-4, name  # 0.1 mm
+        assert not res[name].contact.any(), name
+
+
+def test_offset_beyond_clearance_is_stopped_on_the_top_face(cylinder_runs):
+    tasks, res = cylinder_runs
+    r = res["offset_5mm"]
+    assert not r.blown_up and r.contact[-1]
+    # commanded: peg bottom 5 mm above the block's bottom; stopped on the top face, 45 mm higher
+    assert final_error(tasks["offset_5mm"], r.executed[-1]) == pytest.approx(0.045, abs=0.003)
+    # rim-edge contacts nudge it toward the hole (about 2 mm), but not the 4 mm it would need to drop in
+    assert np.abs(r.executed[-1, 4:6] - tasks["offset_5mm"].trajectory[-1, 4:6]).max() < 3e-3
+
+
+def test_world_in_a_batch_equals_the_same_rollout_alone(cylinder_runs):
+    tasks, res = cylinder_runs
+    alone = rollout(tasks["offset_5mm"], CFG)
+    np.testing.assert_array_equal(alone.executed, res["offset_5mm"].executed)
+    np.testing.assert_array_equal(alone.contact, res["offset_5mm"].contact)
+
+
+def test_box_peg_in_square_hole():
+    good = peg_in_hole_task(box_peg=True, clearance=0.001)
+    bad = peg_in_hole_task(box_peg=True, clearance=0.001, offset=(0, 0.005, 0))
+    r_good, r_bad = rollout_batch([good, bad], CFG)
+    assert final_error(good, r_good.executed[-1]) < 1e-4
+    assert final_error(bad, r_bad.executed[-1]) > 0.04
+
+
+def test_sideways_pass_through_the_block_is_blocked():
+    task = peg_in_hole_task()
+    # peg at mid height of the block, commanded from x = -0.1 to x = +0.1 through the solid wall
+    traj = insertion_trajectory(task.trajectory[-1], lift=(-0.2, 0, 0), offset=(0.1, 0, 0.01))
+    task.trajectory = traj
+    r = rollout(task, CFG)
+    assert not r.blown_up and r.contact.any()
+    assert r.executed[-1, 4] < -0.05 + 0.015 + 1e-3  # stopped at the block's outer face (x = -0.05 - radius)
+
+
+def test_collision_free_rotation_follows_the_command():
+    part, _ = to_canonical(trimesh.creation.box((0.02, 0.04, 0.08)))
+    far, far_pose = to_canonical(trimesh.creation.box((0.01, 0.01, 0.01)))
+    far_pose[4:] = 0.5
+    T, axis = 12, np.array([1.0, 1, 1]) / np.sqrt(3)
+    traj = np.zeros((T, 7))
+    for k in range(T):
+        x, y, z, w = Rotation.from_rotvec(axis * np.pi / 2 * k / (T - 1)).as_quat()
+        traj[k] = [w, x, y, z, 0.01 * k, 0.0, -0.005 * k]
+    r = rollout(RolloutTask([far], far_pose[None], part, traj, scale=1 / 0.6), CFG)
+    assert not r.contact.any() and not r.blown_up
+    assert np.abs(r.executed[:, 4:] - traj[:, 4:]).max() < 1e-5
+    assert np.degrees(quat_angle(r.executed[:, :4], traj[:, :4])).max() < 0.01
