@@ -67,8 +67,11 @@ def rail_slider(rng: np.random.Generator):
     wbar = uniform_mm(rng, 25, 60)
     hbar = uniform_mm(rng, 8, 20)
     w_bot = wbar * float(rng.uniform(0.35, 0.55))
-    hd = uniform_mm(rng, 5, 12)
-    w_top = w_bot + 2 * hd * float(rng.uniform(0.4, 0.8))  # flank slope 22-39 degrees from vertical
+    slope = float(rng.uniform(0.4, 0.8))  # flank run per rise: 22-39 degrees from vertical
+    ch = c * float(np.sqrt(1 + slope**2))  # horizontal offset of the slider's flanks: a normal gap of c
+    # the overhang must exceed the flank gap by a margin, or the slider could lift off
+    hd = max(uniform_mm(rng, 5, 12), (ch + 1.5 * MM) / slope)
+    w_top = w_bot + 2 * hd * slope
     n = int(rng.choice([1, 1, 2]))
     ls = uniform_mm(rng, 30, 70)
     length = max(uniform_mm(rng, 120, 300), (n + 1.5) * ls)
@@ -78,8 +81,6 @@ def rail_slider(rng: np.random.Generator):
     # slider: its channel ceiling rests on the dovetail's top; flanks and bottom keep a gap >= c
     ws = max(wbar * float(rng.uniform(0.8, 1.1)), w_top + 2 * c + uniform_mm(rng, 8, 16))
     ts = uniform_mm(rng, 6, 15)
-    slope = (w_top - w_bot) / (2 * hd)
-    ch = c * float(np.sqrt(1 + slope**2)) + c  # horizontal offset that gives a normal gap > c
     channel = dovetail_yz(w_top + 2 * ch, w_bot + 2 * ch, hbar, hbar + hd)
     slider = box((0.0, -ws / 2, hbar + c), (ls, ws / 2, hbar + hd + ts)) - prism_x(channel, -EPS, ls + EPS)
     gap = uniform_mm(rng, 0, 30)
