@@ -25,7 +25,7 @@ SIDE_WORDS = {
     "below": ["from below", "from underneath"],
     "left": ["from the left side", "from the left"],
     "right": ["from the right side", "from the right"],
-    "front": ["from the front", "towards you from the front"],
+    "front": ["from the front", "from the front side"],
     "behind": ["from behind", "from the back"],
 }
 RELATION = {
@@ -90,7 +90,10 @@ def turn_amount(degrees: float) -> str:
 
 
 def noun_phrase(name: str, repeat: bool = False) -> str:
-    """"the plate", "another plate"; lettered names go without article ("panel A")."""
+    """"the plate", "another plate"; lettered names go without article ("panel A");
+    a phrase that already starts with "the " is kept."""
+    if name.startswith("the "):
+        return name
     if re.search(r" [A-Z]$", name):
         return f"another {name}" if repeat else name
     return f"another {name}" if repeat else f"the {name}"

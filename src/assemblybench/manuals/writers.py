@@ -101,6 +101,16 @@ class InstructionWriter(Protocol):
 class TemplateWriter:
     """Geometric names; one seeded templated sentence per step."""
 
+    @staticmethod
+    def _target_phrase(ctx: ManualContext, target: int, moving_group: int, group_names: list[str]) -> str:
+        """A placed part's name; "the first <name>" / "the other <name>" when it is of
+        the moving part's own group, so "another washer next to the washer" cannot happen."""
+        tg = int(ctx.groups[target])
+        if tg != moving_group:
+            return group_names[tg]
+        first = int(np.flatnonzero(ctx.groups == tg)[0])
+        return f"the {'first' if target == first else 'other'} {group_names[tg]}"
+
     def name_groups(self, ctx: ManualContext) -> list[str]:
         return list(ctx.geometric_names)
 
@@ -110,7 +120,7 @@ class TemplateWriter:
         texts = []
         for geo in ctx.geometries:
             g = int(ctx.groups[geo.part])
-            targets = [group_names[int(ctx.groups[t])] for t in geo.targets]
+            targets = [self._target_phrase(ctx, t, g, group_names) for t in geo.targets]
             texts.append(step_sentence(geo, group_names[g], targets, rng, repeat=g in seen))
             seen.add(g)
         return texts
