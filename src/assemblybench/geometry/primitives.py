@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 import trimesh
-from manifold3d import CrossSection, Manifold, Mesh64
+from manifold3d import CrossSection, Manifold, Mesh64, OpType
 
 SEGMENTS = 32  # default facets of a cylinder: coarse meshes keep the simulator's contacts sane
 EPS = 1e-4  # 0.1 mm: how far a cutter pokes past the faces it opens, so no sliver faces remain
@@ -92,19 +92,14 @@ def sector(r_in: float, r_out: float, deg0: float, deg1: float, z0: float, z1: f
 
 
 def union(parts: list[Manifold]) -> Manifold:
-    return Manifold.batch_boolean(parts, _op("Add"))
+    return Manifold.batch_boolean(parts, OpType.Add)
 
 
 def difference(base: Manifold, cutters: list[Manifold]) -> Manifold:
+    """base minus every cutter (one batched boolean)."""
     if not cutters:
         return base
-    return base - Manifold.batch_boolean(cutters, _op("Add"))
-
-
-def _op(name: str):
-    from manifold3d import OpType
-
-    return getattr(OpType, name)
+    return base - Manifold.batch_boolean(cutters, OpType.Add)
 
 
 # --------------------------------------------------------------------------- fasteners

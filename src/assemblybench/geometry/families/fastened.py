@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from ..primitives import (
-    EPS, box, cap_screw, cylinder, difference, hex_bolt, nut, plate_with_holes, rotation, tube, washer,
+    EPS, box, cap_screw, cylinder, difference, hex_bolt, nut, plate_with_holes, rotation, washer,
 )
 from .base import MM, PartList, clearance, uniform_mm
 
@@ -47,7 +47,6 @@ def bolted_plates(rng: np.random.Generator):
     z = 0.0
     for _ in range(n_plates):
         t = uniform_mm(rng, 4, 14)
-        # plates below the top one may be smaller or offset a little, as in real brackets
         parts.add(plate_with_holes(sx, sy, z - t, z, holes, d / 2 + c), "plate")
         z -= t
     bottom = z
