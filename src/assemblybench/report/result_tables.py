@@ -1,0 +1,246 @@
+"""The paper's result tables rebuilt from our METRICS tables, the paper's number beside ours.
+
+Every cell reads ``ours (paper)`` in the paper's units (chamfer x 1e3, PA / SR
+in %). A variant that was not run reads ``not run``; a metric the run did not
+produce (no rollouts, say) reads ``n/a``; where the paper reports nothing the
+parenthesis is left out. Nothing is dropped silently and nothing is filled in.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import pandas as pd
+
+from . import paper_numbers as paper
+from .results import aggregate, by_category, display_scale, display_value
+
+NOT_RUN = "not run"
+NOT_AVAILABLE = "n/a"
+MetricsTables = dict[tuple[str, str], pd.DataFrame]
+
+_MAIN_HEADERS = {
+    "kd": "KD", "scd": "SCD (1e-3)", "pa": "PA (%)", "sr": "SR (%)",
+    "acd_q25": "ACD 25%", "acd_q50": "ACD 50%", "acd_q75": "ACD 75%",
+    "fcd_q25": "FCD 25%", "fcd_q50": "FCD 50%", "fcd_q75": "FCD 75%",
+    "sim_pa": "sim PA (%)", "sim_sr": "sim SR (%)",
+    "macd": "mACD (1e-3)", "mfcd": "mFCD (1e-3)",
+}
+
+
+def number(metric: str, value: float) -> str:
+    """A value already in the paper's units, with the paper's precision."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return NOT_AVAILABLE
+    if math.isinf(value):
+        return "inf"
+    return f"{value:.3f}" if metric == "kd" else f"{value:.2f}"
+
+
+def cell(metric: str, ours_raw: float | None, paper_value: float | None, run: bool = True) -> str:
+    """``ours (paper)``: ours from a raw METRICS value, the paper's as transcribed."""
+    ours = NOT_RUN if not run else number(metric, display_value(metric, ours_raw))
+    return ours if paper_value is None else f"{ours} ({number(metric, paper_value)})"
+
+
+def _medians(agg: dict) -> dict:
+    """mACD / mFCD of the ablation and category tables are the median ACD / FCD."""
+    return {**agg, "macd": agg.get("acd_q50"), "mfcd": agg.get("fcd_q50")}
+
+
+def main_table(metrics: MetricsTables) -> pd.DataFrame:
+    """Table 2: every main variant in both settings, all metrics."""
+    rows = []
+    for setting in ("standard", "gt_order"):
+        for variant in paper.MAIN_VARIANTS:
+            frame = metrics.get((variant, setting))
+            agg = aggregate(frame) if frame is not None else {}
+            ref = paper.MAIN.get((setting, variant), {})
+            row = {"Setting": paper.SETTING_LABELS[setting], "Model": paper.label(variant)}
+            for m in _MAIN_HEADERS:
+                if m in ("macd", "mfcd"):
+                    continue
+                if m == "kd" and setting == "gt_order":
+                    row[_MAIN_HEADERS[m]] = "-"  # the order is given
+                else:
+                    row[_MAIN_HEADERS[m]] = cell(m, agg.get(m), ref.get(m), frame is not None)
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def category_table(metrics: MetricsTables, categories: list[str] | None = None) -> pd.DataFrame:
+    """Appendix: mACD, mFCD and simulated PA per trajectory category, ours vs ManualPA.
+
+    Row "All" takes the whole split's median ACD / FCD and simulated PA (as the
+    paper does); the category rows pool that category's parts.
+    """
+    categories = categories or paper.CATEGORY_ORDER
+    rows = []
+    for setting in ("standard", "gt_order"):
+        per_variant = {}
+        for variant in (paper.OURS, paper.BASELINE):
+            frame = metrics.get((variant, setting))
+            if frame is None:
+                per_variant[variant] = None
+                continue
+            cats = by_category(frame)
+            values = {c: cats.loc[c].to_dict() for c in cats.index}
+            values["all"] = {k: v for k, v in _medians(aggregate(frame)).items() if k in ("macd", "mfcd", "sim_pa")}
+            per_variant[variant] = values
+        for category in categories:
+            row = {"Setting": paper.SETTING_LABELS[setting], "Category": paper.CATEGORY_LABELS.get(category, category)}
+            ref = paper.CATEGORY.get((setting, category), {})
+            for metric, head in (("macd", "mACD (1e-3)"), ("mfcd", "mFCD (1e-3)"), ("sim_pa", "sim PA (%)")):
+                for variant in (paper.OURS, paper.BASELINE):
+                    values = per_variant[variant]
+                    ours = None if values is None else values.get(category, {}).get(metric)
+                    row[f"{head} {paper.label(variant)}"] = cell(metric, ours, ref.get(variant, {}).get(metric), values is not None)
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def ablation_table(metrics: MetricsTables, setting: str = paper.ABLATION_SETTING) -> pd.DataFrame:
+    """Appendix: loss ablations and loss-weight sensitivity (GT part order)."""
+    rows = []
+    for group, variants in (("Loss ablation", paper.ABLATION_VARIANTS), ("Sensitivity", paper.SENSITIVITY_VARIANTS)):
+        for variant in variants:
+            frame = metrics.get((variant, setting))
+            agg = _medians(aggregate(frame)) if frame is not None else {}
+            ref = paper.ABLATION.get(variant, {})
+            row = {"Group": group, "Model": paper.label(variant)}
+            for m in paper.ABLATION_COLUMNS:
+                row[_MAIN_HEADERS[m]] = cell(m, agg.get(m), ref.get(m), frame is not None)
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def masked_table(metrics: MetricsTables, setting: str = paper.MASKED_SETTING) -> pd.DataFrame:
+    """Appendix: AssemblyDyno and ManualPA with and without masked step diagrams."""
+    rows = []
+    for variant, masked in paper.MASKED_ROWS:
+        frame = metrics.get((variant, setting))
+        agg = aggregate(frame) if frame is not None else {}
+        ref = paper.MASKED.get(variant, {})
+        model = paper.label(variant.removesuffix("_masked"))
+        row = {"Model": model, "Masked": "yes" if masked else "no", "Variant": variant}
+        for m in ("scd", "pa", "sr"):
+            row[_MAIN_HEADERS[m]] = cell(m, agg.get(m), ref.get(m), frame is not None)
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _algorithm_label(name: str) -> str:
+    return paper.ALGORITHM_ALIASES.get(re.sub(r"[^a-z0-9]", "", str(name).lower()), str(name))
+
+
+def classical_table(planning: pd.DataFrame | None, source: str = "classical planning table") -> pd.DataFrame:
+    """Appendix: share of tasks a planner returns any plan for within each time limit.
+
+    `planning` has columns algorithm, time_limit_s, success_rate (a share in
+    [0, 1]); None means the experiment was not run. Columns are the union of
+    our time limits and the paper's; the paper's algorithms we did not run
+    keep their row with ``not run``.
+    """
+    if planning is not None:
+        missing = {"algorithm", "time_limit_s", "success_rate"} - set(planning.columns)
+        if missing:
+            raise ValueError(f"{source}: missing columns {sorted(missing)}; expected algorithm, time_limit_s, success_rate")
+        rates = planning.success_rate.astype(float)
+        if ((rates < 0) | (rates > 1)).any():
+            raise ValueError(f"{source}: success_rate must be a share in [0, 1], found {rates.min()}..{rates.max()}")
+        planning = planning.assign(label=planning.algorithm.map(_algorithm_label), time_limit_s=planning.time_limit_s.astype(float))
+    ours_limits = sorted(planning.time_limit_s.unique()) if planning is not None else []
+    limits = sorted(set(ours_limits) | {float(t) for t in paper.CLASSICAL_TIME_LIMITS_S})
+    labels = list(paper.CLASSICAL) + ([lab for lab in dict.fromkeys(planning.label) if lab not in paper.CLASSICAL] if planning is not None else [])
+    rows = []
+    for lab in labels:
+        ours = planning[planning.label == lab] if planning is not None else pd.DataFrame()
+        row = {"Algorithm": lab}
+        for t in limits:
+            hit = ours[ours.time_limit_s == t] if len(ours) else ours
+            ref = paper.CLASSICAL.get(lab, {}).get(int(t) if float(t).is_integer() else t)
+            if len(ours) == 0:
+                text = NOT_RUN
+            elif len(hit) == 0:
+                text = NOT_AVAILABLE
+            else:
+                text = f"{100 * float(hit.success_rate.iloc[0]):.1f}"
+            row[f"{t:g} s"] = text if ref is None else f"{text} ({ref:.1f})"
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _is_share(metric: str) -> bool:
+    """Named like a share (PA, SR, a rate or a share): shown x 100, in %."""
+    return bool(re.search(r"(^|_)(pa|sr|share|rate|stuck|success)(_|$)", metric))
+
+
+def _metric_value_rows(frame: pd.DataFrame | None, title: str, source: str, paper_values: dict | None = None) -> list[dict]:
+    if frame is None:
+        return [{"Check": title, "Statistic": "(all)", "Ours": NOT_RUN, "Paper": ""}]
+    missing = {"metric", "value"} - set(frame.columns)
+    if missing:
+        raise ValueError(f"{source}: missing columns {sorted(missing)}; expected metric, value rows")
+    rows = []
+    for metric, value in zip(frame.metric, frame.value.astype(float)):
+        share = _is_share(metric)
+        ours = number("", value * 100 if share else value) if not math.isnan(value) else NOT_AVAILABLE
+        ref = (paper_values or {}).get(metric)
+        rows.append({"Check": title, "Statistic": f"{metric} (%)" if share else metric, "Ours": ours,
+                     "Paper": "" if ref is None else number("", ref)})
+    return rows
+
+
+def simulator_table(gt_sim: pd.DataFrame | None, exceptions: pd.DataFrame | None, friction: pd.DataFrame | None = None,
+                    postprocess: pd.DataFrame | None = None, sources: dict | None = None) -> pd.DataFrame:
+    """Simulator sanity checks: ground-truth replay, friction ablation, physics post-processing.
+
+    gt_sim: METRICS rows of the true trajectories run in the simulator;
+    exceptions: GT_SIM_EXCEPTIONS rows; friction and postprocess: (metric, value)
+    rows, shares where the name says so (``pa``, ``sr``, ``share``, ``rate``,
+    ``stuck``).
+    """
+    sources = sources or {}
+    rows = []
+    if gt_sim is None:
+        rows.append({"Check": "ground truth in simulator", "Statistic": "(all)", "Ours": NOT_RUN, "Paper": ""})
+    else:
+        for setting, frame in gt_sim.groupby("setting"):
+            agg = aggregate(frame)
+            for m, name in (("sim_pa", "simulated PA (%)"), ("sim_sr", "simulated SR (%)"), ("fcd_q50", "median FCD (1e-3)")):
+                rows.append({"Check": f"ground truth in simulator ({setting})", "Statistic": name,
+                             "Ours": number(m, display_value(m, agg.get(m))), "Paper": ""})
+            n_parts = agg.get("n_parts")
+            rows.append({"Check": f"ground truth in simulator ({setting})", "Statistic": "parts",
+                         "Ours": NOT_AVAILABLE if n_parts is None else f"{int(n_parts)}", "Paper": ""})
+    rows.append({"Check": "ground truth in simulator", "Statistic": "true parts failing in simulation",
+                 "Ours": NOT_RUN if exceptions is None else f"{len(exceptions)}", "Paper": ""})
+    if exceptions is not None and len(exceptions):
+        for reason_kind, n in exceptions.reason.map(_reason_kind).value_counts().sort_index().items():
+            rows.append({"Check": "ground truth in simulator", "Statistic": f"  failing: {reason_kind}", "Ours": f"{n}", "Paper": ""})
+    rows += _metric_value_rows(friction, "friction ablation (Newton default mu, kf)", sources.get("friction", "friction table"))
+    rows += _metric_value_rows(postprocess, "physics post-processing of final poses", sources.get("postprocess", "post-processing table"), paper.POSTPROCESS)
+    return pd.DataFrame(rows)
+
+
+def _reason_kind(reason: str) -> str:
+    """Group exception reasons: the numbers of "final chamfer 0.012 > 0.01" differ per part."""
+    return re.sub(r"[-+]?\d[\d.eE+-]*", "#", str(reason))
+
+
+def simulator_settings_table(sim_config: dict | None) -> pd.DataFrame:
+    """Appendix: the simulator's most important parameters, ours beside the paper's."""
+    sim_config = sim_config or {}
+    rows = []
+    for name, (description, value) in paper.SIM_SETTINGS.items():
+        ours = sim_config.get(name)
+        rows.append({"Parameter": name, "Description": description, "Ours": NOT_AVAILABLE if ours is None else f"{ours:g}" if isinstance(ours, (int, float)) else str(ours), "Paper": f"{value:g}"})
+    for name in ("solver", "dt", "friction_override"):
+        if name in sim_config:
+            rows.append({"Parameter": name, "Description": "(ours only)", "Ours": str(sim_config[name]), "Paper": ""})
+    return pd.DataFrame(rows)
+
+
+__all__ = ["main_table", "category_table", "ablation_table", "masked_table", "classical_table", "simulator_table",
+           "simulator_settings_table", "cell", "number", "NOT_RUN", "NOT_AVAILABLE", "display_scale"]
