@@ -71,7 +71,7 @@ sim:
   friction_override: false
   unit_length: 10.0
   max_triangles: 2500
-  max_decimation_error: 0.005
+  max_decimation_error: 0.01
   max_substep_motion: 0.02
   collide_every: 5      # same outcomes as every substep on the reference scenes, a third of the cost
   batch_size: 16

@@ -71,7 +71,7 @@ sim:
   friction_override: false
   unit_length: 10.0
   max_triangles: 2500
-  max_decimation_error: 0.005
+  max_decimation_error: 0.01
   max_substep_motion: 0.02
   collide_every: 1
   batch_size: 2048

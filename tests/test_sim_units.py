@@ -105,7 +105,7 @@ def test_collision_mesh_keeps_coarse_and_decimates_fine_meshes():
     cm = collision_mesh(coarse, 2500)
     assert not cm.decimated and cm.hausdorff == 0.0
     fine = trimesh.creation.icosphere(subdivisions=5, radius=1.0)  # 20480 faces
-    cm = collision_mesh(fine, 2500, max_error=0.005)
-    assert cm.decimated and len(cm.faces) <= 5000
+    cm = collision_mesh(fine, 2500, max_error=0.01)
+    assert cm.decimated and len(cm.faces) <= 2500
     # a 2.5k-face sphere deviates from the 20k one by well under 1 % of the radius, but not by 0
     assert 0 < cm.hausdorff < 0.005 * np.sqrt(12)

@@ -257,7 +257,7 @@ properties:
       friction_override: {type: boolean, default: false, description: "Ablation - use Newton's default mu (1.0) and kf (1000) instead of the paper's 0."}
       unit_length: {type: number, exclusiveMinimum: 0, default: 10.0, description: "Scenes are scaled so the assembly's longest side is this many units (Assemble-Them-All's 10)."}
       max_triangles: {type: integer, minimum: 100, default: 2500, description: "Collision meshes with more triangles are decimated (first try this many faces)."}
-      max_decimation_error: {type: number, minimum: 0, default: 0.005, description: "Largest accepted Hausdorff error of a decimated collision mesh, fraction of the part's bounding-box diagonal; otherwise the mesh is kept."}
+      max_decimation_error: {type: number, minimum: 0, default: 0.01, description: "Largest accepted Hausdorff error of a collision mesh decimated to max_triangles, fraction of the part's bounding-box diagonal; otherwise the original mesh is kept."}
       max_substep_motion: {type: number, exclusiveMinimum: 0, default: 0.02, description: "Largest vertex motion per substep, simulation units; faster rollouts get more substeps."}
       collide_every: {type: integer, minimum: 1, default: 1, description: "Substeps between collision-detection passes."}
       xpbd_iterations: {type: integer, minimum: 1, default: 2, description: "XPBD constraint iterations per substep."}

@@ -62,29 +62,29 @@ def mesh_key(mesh: trimesh.Trimesh) -> str:
     return h.hexdigest()
 
 
-def collision_mesh(mesh: trimesh.Trimesh, max_triangles: int, max_error: float = 0.005) -> CollisionMesh:
+def collision_mesh(mesh: trimesh.Trimesh, max_triangles: int, max_error: float = 0.01) -> CollisionMesh:
     """The mesh Newton collides with (cached).
 
     A mesh of at most ``max_triangles`` faces is used as it is. A finer one is
-    decimated to ``max_triangles``, then 2x, 4x, ... that many faces, and the
-    first result whose sampled Hausdorff error is at most ``max_error`` times
-    the part's bounding-box diagonal is used; if none is, the original mesh is
-    kept (slower, but a coarse socket would close its clearance).
+    decimated to ``max_triangles``; the result is used only if it reached that
+    count and its sampled Hausdorff error is at most ``max_error`` times the
+    part's bounding-box diagonal. Otherwise the original mesh is kept (slower,
+    but intermediate decimations were worse than either: on AutoMate socket
+    00007 a 5k-face decimation gave spurious contacts that threw the plug, and
+    on 00004 a 20k-face one, 0.3 mm off, closed the clearance, while both the
+    original meshes and the 2.5k-face 00007 socket behaved).
     """
     key = (mesh_key(mesh), int(max_triangles), float(max_error))
     if key in _CACHE:
         return _CACHE[key]
     n = len(mesh.faces)
     out = CollisionMesh(np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int32), n, 0.0)
-    tolerance = max_error * float(np.linalg.norm(np.ptp(mesh.vertices, axis=0)))
-    target = int(max_triangles)
-    while target < n:
-        simple = mesh.simplify_quadric_decimation(face_count=target)
-        if 0 < len(simple.faces) < n:
+    if n > max_triangles:
+        tolerance = max_error * float(np.linalg.norm(np.ptp(mesh.vertices, axis=0)))
+        simple = mesh.simplify_quadric_decimation(face_count=int(max_triangles))
+        if 0 < len(simple.faces) <= max_triangles:
             err = surface_hausdorff(mesh, simple)
             if err <= tolerance:
                 out = CollisionMesh(np.asarray(simple.vertices, float), np.asarray(simple.faces, np.int32), n, err)
-                break
-        target *= 2
     _CACHE[key] = out
     return out

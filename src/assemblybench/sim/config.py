@@ -60,7 +60,7 @@ class SimConfig:
     friction_override: bool = False  # True: Newton's default mu and kf instead of the paper's 0
     unit_length: float = 10.0  # longest side of the assembly in simulation units
     max_triangles: int = 2500  # collision meshes above this are decimated
-    max_decimation_error: float = 0.005  # Hausdorff bound, fraction of the part's bounding-box diagonal
+    max_decimation_error: float = 0.01  # Hausdorff bound, fraction of the part's bounding-box diagonal
     max_substep_motion: float = 0.02  # simulation units a vertex may move per substep
     collide_every: int = 1  # substeps between collision-detection passes
     xpbd_iterations: int = 2

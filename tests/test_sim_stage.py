@@ -1,0 +1,100 @@
+"""The simulate / simulate-gt stage on a one-assembly dataset (a block with a hole and a peg):
+ROLLOUTS rows, the step with nothing to hit, a blocked prediction, a bad prediction recorded as
+failed, and a rerun that reuses the cached chunk."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from assemblybench.io import schema
+from assemblybench.sim.scenes import peg_in_hole_task
+from assemblybench.stages import simulate
+
+pytestmark = pytest.mark.slow
+CONFIG = json.dumps({"sim": {"device": "cpu", "split": None, "chunk_assemblies": 1}})
+
+
+def _pose_cols(pose):
+    return dict(zip(schema.POSE_COLUMNS, map(float, pose)))
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    root = tmp_path_factory.mktemp("dataset")
+    task = peg_in_hole_task()
+    aid = "pegs_0"
+    (root / "meshes" / aid).mkdir(parents=True)
+    meshes = {"block": task.fixed_meshes[0], "peg": task.moving_mesh}
+    for pid, mesh in meshes.items():
+        mesh.export(root / "meshes" / aid / f"{pid}.obj")
+    T = len(task.trajectory)
+    trajectories = {"block": np.repeat(task.fixed_poses[:1], T, axis=0), "peg": task.trajectory}
+    schema.write_table(pd.DataFrame([{
+        "assembly_id": aid, "source": "synthetic", "family": "pegs", "n_parts": 2, "split": "test",
+        "seed": 0, "scale": task.scale, "plan_time_s": 0.0}]), root / "assemblies.parquet", schema.ASSEMBLIES)
+    schema.write_table(pd.DataFrame([{
+        "assembly_id": aid, "part_id": pid, "name": pid, "kind": None, "group_id": i,
+        "mesh_path": f"meshes/{aid}/{pid}.obj", "extent_x": 0.0, "extent_y": 0.0, "extent_z": 0.0,
+        "volume": float(m.volume), "n_points": 4} for i, (pid, m) in enumerate(meshes.items())]), root / "parts.parquet", schema.PARTS)
+    schema.write_table(pd.DataFrame([{"assembly_id": aid, "part_id": pid, "points": np.asarray(m.vertices[:4], np.float32).tolist()}
+                                     for pid, m in meshes.items()]), root / "points.parquet", schema.POINTS)
+    schema.write_table(pd.DataFrame([{"assembly_id": aid, "step": s, "k": k, "part_id": pid, **_pose_cols(p)}
+                                     for s, pid in enumerate(meshes) for k, p in enumerate(trajectories[pid])]),
+                       root / "trajectories.parquet", schema.TRAJECTORIES)
+    schema.write_table(pd.DataFrame([{"assembly_id": aid, "step": s, "part_id": pid, "category": c, "text": None,
+                                      "diagram_path": None, "segmentation_path": None, "flag": None}
+                                     for s, (pid, c) in enumerate([("block", "stationary"), ("peg", "insertion")])]),
+                       root / "steps.parquet", schema.STEPS)
+    return root, trajectories
+
+
+def _args(**kw):
+    return argparse.Namespace(config=CONFIG, log=None, **kw)
+
+
+def test_simulate_gt_inserts_the_peg(dataset, tmp_path):
+    root, traj = dataset
+    out = tmp_path / "gt.parquet"
+    simulate.run_simulate_gt(_args(dataset=str(root), out=str(out)))
+    rows = schema.read_table(out, schema.ROLLOUTS)
+    assert set(rows.variant) == {"ground_truth"} and set(rows.setting) == {"gt_order"}
+    assert len(rows) == 2 * 12 and not rows.blown_up.any()
+    peg = rows[rows.part_id == "peg"].sort_values("k")[schema.POSE_COLUMNS].to_numpy()
+    np.testing.assert_allclose(peg[:, 4:], traj["peg"][:, 4:], atol=1e-4)
+
+
+def test_simulate_predictions_blocked_bad_and_resumed(dataset, tmp_path):
+    root, traj = dataset
+    shifted = traj["peg"].copy()
+    shifted[:, 4] += 0.005  # 5 mm sideways: lands on the block
+    rows = []
+    for variant, peg_id in (("shifted", "peg"), ("unknown_part", "bolt")):
+        for s, (pid, t) in enumerate([("block", traj["block"]), (peg_id, shifted)]):
+            rows += [{"variant": variant, "setting": "standard", "assembly_id": "pegs_0", "step": s, "k": k,
+                      "part_id": pid, **_pose_cols(p)} for k, p in enumerate(t)]
+    preds = tmp_path / "predictions.parquet"
+    schema.write_table(pd.DataFrame(rows), preds, schema.PREDICTIONS)
+    out = tmp_path / "rollouts.parquet"
+    simulate.run_simulate(_args(dataset=str(root), predictions=str(preds), out=str(out)))
+    roll = schema.read_table(out, schema.ROLLOUTS)
+    assert len(roll) == 4 * 12
+    base = roll[(roll.variant == "shifted") & (roll.step == 0)]
+    np.testing.assert_allclose(base[schema.POSE_COLUMNS].to_numpy(), traj["block"])  # nothing to hit: as commanded
+    peg = roll[(roll.variant == "shifted") & (roll.step == 1)].sort_values("k")
+    assert not peg.blown_up.any() and peg.contact.iloc[-1]
+    assert peg.tz.iloc[-1] - shifted[-1, 6] == pytest.approx(0.045, abs=0.003)  # resting on the top face
+    bad = roll[(roll.variant == "unknown_part") & (roll.step == 1)]
+    assert bad.blown_up.all()
+    rejects = schema.read_table(tmp_path / "rollouts_rejects.parquet", schema.REJECTS)
+    assert list(rejects.part_id) == ["bolt"] and "not in assembly" in rejects.reason.iloc[0]
+    # a rerun reuses the cached chunk and writes the same table
+    chunk = next((tmp_path / "rollouts.chunks").glob("00000_*[0-9a-f].parquet"))
+    stamp = chunk.stat().st_mtime_ns
+    simulate.run_simulate(_args(dataset=str(root), predictions=str(preds), out=str(out)))
+    assert chunk.stat().st_mtime_ns == stamp
+    pd.testing.assert_frame_equal(schema.read_table(out, schema.ROLLOUTS), roll)
