@@ -239,3 +239,84 @@ def test_family_valid_over_many_seeds(family):
         assert all(part_problems(p.mesh) == [] for p in asm.parts), (family, seed)
         assert overlapping_pairs(asm.parts) == [], (family, seed)
         assert 2 <= len(asm.parts) <= 20
+
+
+# --------------------------------------------------------------------------- disassembly by sampled motions
+
+
+def _collides(moving, fixed) -> bool:
+    return (moving ^ fixed).volume() > FREE
+
+
+def _free_path(solid, fixed, poses) -> bool:
+    """True when the solid, moved through `poses` (4x4 matrices), never overlaps `fixed`."""
+    for M in poses:
+        if _collides(solid.transform(M[:3]), fixed):
+            return False
+    return True
+
+
+def _translations(direction, distance, step=1e-3, start=None):
+    start = np.eye(4) if start is None else start
+    out = []
+    for s in np.arange(step, distance + step, step):
+        M = start.copy()
+        M[:3, 3] += np.asarray(direction) * s
+        out.append(M)
+    return out
+
+
+def _turns(pivot, degrees, step=3.0):
+    out = []
+    for a in np.arange(step, abs(degrees) + step, step) * np.sign(degrees):
+        M = np.eye(4)
+        R = rotation("z", a)
+        M[:3, :3] = R
+        M[:3, 3] = pivot - R @ pivot
+        out.append(M)
+    return out
+
+
+def _removal(solid, mesh, others, fixed_bounds):
+    """A sampled rigid motion that frees the part: a straight pull along +-x, +-y, +-z, or a turn about
+    its own z axis (up to 120 degrees either way) followed by a pull along +z. None when blocked."""
+    lo, hi = mesh.bounds
+    reach = float(np.max(fixed_bounds[1] - fixed_bounds[0]) + np.max(hi - lo)) + 2e-3
+    for axis in range(3):
+        for sign in (1.0, -1.0):
+            d = np.zeros(3)
+            d[axis] = sign
+            if _free_path(solid, others, _translations(d, reach)):
+                return ("pull", axis, sign)
+    pivot = np.array([*(lo + hi)[:2] / 2, 0.0])
+    for sign in (1.0, -1.0):
+        turns = _turns(pivot, sign * 120.0)
+        for k, M in enumerate(turns):
+            if _collides(solid.transform(M[:3]), others):
+                break
+            if _free_path(solid, others, _translations((0, 0, 1.0), reach, start=M)):
+                return ("turn+pull", float(sign * 3.0 * (k + 1)))
+    return None
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("family", sorted(set(FAMILIES) - {"threaded"}))  # the screw motion: see the thread test
+def test_family_comes_apart_one_part_at_a_time(family):
+    from manifold3d import Manifold, OpType
+
+    for seed in (0, 1):
+        parts = local_parts(family, seed)
+        solids = {p.part_id: to_manifold(p.mesh) for p in parts}
+        meshes = {p.part_id: p.mesh for p in parts}
+        left = list(solids)
+        while len(left) > 1:
+            for pid in left:
+                rest = [q for q in left if q != pid]
+                others = Manifold.batch_boolean([solids[q] for q in rest], OpType.Add)
+                bounds = np.array([np.min([meshes[q].bounds[0] for q in rest], 0),
+                                   np.max([meshes[q].bounds[1] for q in rest], 0)])
+                if _removal(solids[pid], meshes[pid], others, bounds) is not None:
+                    left.remove(pid)
+                    break
+            else:
+                pytest.fail(f"{family} seed {seed}: parts {left} are interlocked")

@@ -60,7 +60,7 @@ def shaft_bearings(rng: np.random.Generator):
     parts.add(bearing, "bearing")
     parts.add(bearing, "bearing", R=flip, t=(0.0, 0.0, length))
     parts.add(shaft, "shaft")
-    yaw = float(rng.uniform(0, 360))
+    yaw = 90.0 * int(rng.integers(4))  # opening toward a box axis: the clip leaves along it
     parts.add(clip, "retaining ring", R=rotation("z", yaw), t=(0.0, 0.0, length))
     if not collar:
         parts.add(clip, "retaining ring", R=rotation("z", yaw + 180) @ flip)
