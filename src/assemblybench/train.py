@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 import random
 from dataclasses import asdict
 from pathlib import Path
@@ -24,7 +25,7 @@ from tqdm import tqdm
 from .io import schema
 from .models.config import ModelConfig, TrainConfig, Variant
 from .models.data import Sample, collate
-from .models.losses import LOSS_NAMES, match_targets, total_loss, trajectory_losses
+from .models.losses import match_targets, total_loss, trajectory_losses
 from .models.order import OrderModel
 from .models.trajectory import TrajectoryModel
 
@@ -39,11 +40,16 @@ def resolve_device(name: str) -> torch.device:
     return torch.device(name)
 
 
-def seed_everything(seed: int) -> None:
+def seed_everything(seed: int, device: torch.device) -> None:
+    """Seed every generator; on CUDA also ask for deterministic kernels (CPU kernels
+    already are, and the switch costs seconds of imports)."""
     random.seed(seed)
     np.random.seed(seed)
     torch.manual_seed(seed)
-    torch.use_deterministic_algorithms(True, warn_only=True)
+    if device.type == "cuda":
+        os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
+        torch.use_deterministic_algorithms(True, warn_only=True)
+        torch.backends.cudnn.benchmark = False
 
 
 # ---------------------------------------------------------------- model building
@@ -113,8 +119,14 @@ def _mean_losses(model, step, samples, batch_size, device) -> dict[str, float]:
         for i in range(0, len(samples), batch_size):
             chunk = samples[i : i + batch_size]
             for k, v in step(model, collate(chunk, device)).items():
-                sums[k] = sums.get(k, 0.0) + float(v) * len(chunk)
+                sums[k] = sums.get(k, 0.0) + float(v.detach()) * len(chunk)
     return {k: v / len(samples) for k, v in sums.items()}
+
+
+def _resumable(spec: dict) -> dict:
+    """The part of a spec a resumed run must share (more or fewer epochs are fine)."""
+    train = {k: v for k, v in spec["train"].items() if k not in ("epochs", "order_epochs")}
+    return {**spec, "train": train}
 
 
 def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainConfig, train: list[Sample],
@@ -126,7 +138,7 @@ def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainCon
     out_dir.mkdir(parents=True, exist_ok=True)
     final_path, last_path, curve_path = out_dir / f"{kind}.pt", out_dir / f"{kind}_last.pt", out_dir / f"{kind}_curve.parquet"
     device = resolve_device(train_cfg.device)
-    seed_everything(train_cfg.seed)
+    seed_everything(train_cfg.seed, device)
     spec = model_spec(kind, variant, model_cfg, train_cfg, train)
     model = build_model(spec).to(device)
     optimiser = torch.optim.AdamW(model.parameters(), lr=train_cfg.lr, weight_decay=train_cfg.weight_decay,
@@ -137,7 +149,7 @@ def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainCon
     start, rows = 0, []
     if last_path.exists():
         ckpt = torch.load(last_path, map_location=device, weights_only=False)
-        if ckpt["spec"] == spec:
+        if _resumable(ckpt["spec"]) == _resumable(spec):
             model.load_state_dict(ckpt["model_state"])
             optimiser.load_state_dict(ckpt["optimizer_state"])
             start, rows = ckpt["epoch"] + 1, ckpt["curve"]
@@ -166,7 +178,7 @@ def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainCon
             torch.nn.utils.clip_grad_norm_(model.parameters(), train_cfg.grad_clip)
             optimiser.step()
             for k, v in terms.items():
-                sums[k] = sums.get(k, 0.0) + float(v) * len(chunk)
+                sums[k] = sums.get(k, 0.0) + float(v.detach()) * len(chunk)
         losses = {k: v / len(train) for k, v in sums.items()}
         if val:
             losses.update({f"val_{k}": v for k, v in _mean_losses(model, step, val, train_cfg.batch_size, device).items()})

@@ -1,6 +1,7 @@
 # One order model per distinct (model, modalities, masking) -- shared by the variants
 # that agree on them -- and one trajectory model per row of config/variants.tsv.
 
+from pathlib import Path
 from snakemake.utils import Paramspace
 import pandas as pd
 from assemblybench.models.config import load_variant

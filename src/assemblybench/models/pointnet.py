@@ -1,7 +1,9 @@
 """Lightweight PointNet (Qi et al. 2017) part encoder, as in Image-PA / Manual-PA.
 
 Shared 1-D convolutions 3-64-64-64-128-1024 with batch norm and ReLU, a max
-pool over the points, then a linear layer to the model width D.
+pool over the points, then a linear layer to the model width D. A kernel-size-1
+convolution shared over points is a linear layer applied to every point, which
+is how it is written here (same function, faster on CPU than Conv1d).
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ class PointNet(nn.Module):
         layers: list[nn.Module] = []
         c_in = 3
         for c in channels:
-            layers += [nn.Conv1d(c_in, c, 1), nn.BatchNorm1d(c), nn.ReLU(inplace=True)]
+            layers += [nn.Linear(c_in, c), nn.BatchNorm1d(c), nn.ReLU(inplace=True)]
             c_in = c
         self.convs = nn.Sequential(*layers)
         self.head = nn.Linear(c_in, out_dim)
@@ -30,7 +32,9 @@ class PointNet(nn.Module):
         B, N, P, _ = points.shape
         mask = torch.ones(B, N, dtype=torch.bool, device=points.device) if mask is None else mask
         real = points[mask]  # (M, P, 3)
-        feats = self.convs(real.transpose(1, 2)).max(dim=2).values  # max: cheaper backward than amax
+        M = real.shape[0]
+        per_point = self.convs(real.reshape(M * P, 3)).reshape(M, P, -1)
+        feats = per_point.max(dim=1).values  # max: cheaper backward than amax
         out = points.new_zeros(B, N, self.head.out_features)
         out[mask] = self.head(feats)
         return out

@@ -1,0 +1,43 @@
+"""The heuristic outward trajectory on a hand-made two-cube case."""
+
+import math
+
+import numpy as np
+import pytest
+
+from assemblybench.baselines.heuristic import heuristic_trajectories
+
+CUBE = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
+
+
+def two_cubes():
+    poses = np.array([[1.0, 0, 0, 0, 0, 0, 0], [1.0, 0, 0, 0, 2, 0, 0]])
+    return poses, [CUBE, CUBE]
+
+
+def test_part_moves_outward_by_half_its_bbox_diagonal_and_ends_assembled():
+    poses, pts = two_cubes()
+    traj = heuristic_trajectories(poses, pts, n_times=3)
+    assert traj.shape == (2, 3, 7)
+    half = math.sqrt(3) / 2  # unit cube: diagonal sqrt(3)
+    # centre of mass (1, 0, 0); part 1 at x = 2 moves along +x
+    assert traj[1, :, 4] == pytest.approx([2 + half, 2 + half / 2, 2])
+    assert np.allclose(traj[1, :, 5:], 0)
+    assert np.allclose(traj[1, :, :4], [1, 0, 0, 0])  # no rotation
+    assert np.allclose(traj[0], poses[0])  # the base part is stationary
+
+
+def test_every_part_moves_when_none_is_stationary_and_rotation_is_kept():
+    poses, pts = two_cubes()
+    s = math.sqrt(0.5)
+    poses[0, :4] = [s, 0, 0, s]  # a rotated cube is still a cube: same bbox
+    traj = heuristic_trajectories(poses, pts, n_times=2, stationary=np.zeros(2, bool))
+    assert traj[0, 0, 4] == pytest.approx(-math.sqrt(3) / 2)  # base moves along -x
+    assert np.allclose(traj[0, :, :4], poses[0, :4])
+    assert np.allclose(traj[:, -1], poses)
+
+
+def test_a_part_at_the_centre_moves_up():
+    poses = np.array([[1.0, 0, 0, 0, 0, 0, 0], [1.0, 0, 0, 0, 0, 0, 0]])
+    traj = heuristic_trajectories(poses, [CUBE, CUBE], n_times=2)
+    assert traj[1, 0, 4:] == pytest.approx([0, 0, math.sqrt(3) / 2])

@@ -1,0 +1,131 @@
+"""Training on a tiny synthetic set: the loss falls, runs are deterministic, a crash resumes."""
+
+import numpy as np
+import pytest
+import torch
+
+import assemblybench.train as train_mod
+from assemblybench.io import schema
+from assemblybench.models.config import ModelConfig, TrainConfig, Variant
+from assemblybench.models.data import Sample
+from assemblybench.predict import predict_variant
+from assemblybench.train import fit, load_model
+
+MODEL = ModelConfig(dim=16, heads=2, order_layers=1, part_layers=1, time_layers=1, pointnet_channels=[16, 16, 16, 32, 64])
+
+
+def synthetic(i, n, T=4, P=24, K=4, C=10, E=6):
+    """Parts are random blobs; each step's 'diagram' and text carry its part's signature."""
+    g = torch.Generator().manual_seed(i)
+    pts = torch.randn(n, P, 3, generator=g) * 0.1 + torch.randn(n, 1, 3, generator=g) * 0.05
+    final = torch.randn(n, 3, generator=g) * 0.3
+    s = torch.linspace(0, 1, T)[None, :, None]
+    traj = torch.zeros(n, T, 7)
+    traj[..., 0] = 1
+    traj[..., 4:] = (final + torch.tensor([0.0, 0.0, 0.5]))[:, None] * (1 - s) + final[:, None] * s
+    traj[0, :, 4:] = final[0]
+    sig = pts.mean(1)  # (n, 3)
+    image = torch.cat([sig[:, None].expand(n, K, 3), torch.randn(n, K, C - 3, generator=g) * 0.1], -1).half()
+    text = torch.cat([final, torch.zeros(n, E - 3)], -1)
+    return Sample(f"a{i:02d}", [f"p{j}" for j in range(n)], pts, traj, torch.arange(n), image, text,
+                  torch.ones(n, dtype=torch.bool), np.zeros(3), 1.0)
+
+
+def config(**kw):
+    base = dict(epochs=12, order_epochs=12, batch_size=4, lr=3e-3, n_points=24, loss_points=12, device="cpu", seed=0)
+    base.update(kw)
+    return TrainConfig(**base)
+
+
+def curve_total(path):
+    curve = schema.read_table(path, schema.TRAINING_CURVE)
+    return curve[curve.component == "total"].sort_values("epoch").value.to_numpy()
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    # tiny tensors: one thread avoids thread contention on a busy machine
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+@pytest.fixture(scope="module")
+def data():
+    return [synthetic(i, 3 + i % 3) for i in range(8)], [synthetic(50 + i, 4) for i in range(2)]
+
+
+@pytest.mark.slow
+def test_training_reduces_both_losses_and_is_deterministic(tmp_path, data):
+    train, val = data
+    v = Variant("tiny")
+    for kind in ("order", "trajectory"):
+        a = fit(kind, v, MODEL, config(), train, val, tmp_path / "a")
+        b = fit(kind, v, MODEL, config(), train, val, tmp_path / "b")
+        ca, cb = curve_total(tmp_path / "a" / f"{kind}_curve.parquet"), curve_total(tmp_path / "b" / f"{kind}_curve.parquet")
+        assert ca[-3:].mean() < 0.8 * ca[:2].mean(), f"{kind}: loss did not fall: {ca}"
+        assert np.array_equal(ca, cb)
+        sa, sb = torch.load(a, weights_only=False)["model_state"], torch.load(b, weights_only=False)["model_state"]
+        assert all(torch.equal(sa[k], sb[k]) for k in sa)
+        curve = schema.read_table(tmp_path / "a" / f"{kind}_curve.parquet", schema.TRAINING_CURVE)
+        assert "val_total" in set(curve.component)
+        if kind == "trajectory":
+            assert {"L_P", "L_T", "L_R", "L_ST", "L_SR"} <= set(curve.component)
+
+
+@pytest.mark.slow
+def test_a_crashed_run_resumes_to_the_same_model(tmp_path, data, monkeypatch):
+    train, val = data
+    v = Variant("tiny")
+    ref = torch.load(fit("trajectory", v, MODEL, config(epochs=4), train, val, tmp_path / "ref"), weights_only=False)
+    calls = {"n": 0}
+    real_collate = train_mod.collate
+
+    def crashing(*args, **kw):
+        calls["n"] += 1
+        if calls["n"] > 7:  # epoch 0 and 1 done (2 train batches + 1 val batch each), then a crash
+            raise KeyboardInterrupt
+        return real_collate(*args, **kw)
+
+    monkeypatch.setattr(train_mod, "collate", crashing)
+    with pytest.raises(KeyboardInterrupt):
+        fit("trajectory", v, MODEL, config(epochs=4), train, val, tmp_path / "crash")
+    assert torch.load(tmp_path / "crash" / "trajectory_last.pt", weights_only=False)["epoch"] == 1
+    monkeypatch.setattr(train_mod, "collate", real_collate)
+    resumed = torch.load(fit("trajectory", v, MODEL, config(epochs=4), train, val, tmp_path / "crash"), weights_only=False)
+    assert all(torch.allclose(ref["model_state"][k].float(), resumed["model_state"][k].float()) for k in ref["model_state"])
+    assert np.array_equal(curve_total(tmp_path / "ref" / "trajectory_curve.parquet"),
+                          curve_total(tmp_path / "crash" / "trajectory_curve.parquet"))
+
+
+def test_masked_diagrams_and_pose_only_models_train_and_predict(tmp_path, data):
+    train, val = data
+    masked = []
+    for s in train:
+        s = Sample(**{**s.__dict__})
+        s.visible = torch.ones(s.n_parts, dtype=torch.bool)
+        s.visible[1] = False  # a hidden diagram
+        s.image = s.image.clone()
+        s.image[1] = 0
+        masked.append(s)
+    v = Variant("mpa", model="manualpa", use_text=False, predict_trajectory=False, lambda_st=0, lambda_sr=0, lambda_rmse=1, mask_steps=2)
+    cfg = config(epochs=2, order_epochs=2)
+    order = fit("order", v, MODEL, cfg, masked, [], tmp_path)
+    traj = fit("trajectory", v, MODEL, cfg, masked, [], tmp_path)
+    order_model, _ = load_model(order)
+    traj_model, spec = load_model(traj)
+    assert spec["n_times"] == 1
+    table = predict_variant("mpa", order_model, traj_model, masked[:2], seed=0)
+    n_parts = sum(s.n_parts for s in masked[:2])
+    assert len(table) == 2 * n_parts * 4  # two settings x parts x T
+    for (setting, aid), g in table.groupby(["setting", "assembly_id"]):
+        steps = g.groupby("step").part_id.nunique()
+        assert (steps == 1).all() and g.part_id.nunique() == len(steps)  # a permutation
+        q = g[["qw", "qx", "qy", "qz"]].to_numpy()
+        assert np.allclose(np.linalg.norm(q, axis=1), 1)
+    gt = table[table.setting == "gt_order"]
+    assert (gt.part_id == "p" + gt.step.astype(str)).all()
+    # heuristic path: the final pose reached at k = T-1, the stationary base never moves
+    base = gt[(gt.assembly_id == "a00") & (gt.step == 0)]
+    assert np.allclose(base[["tx", "ty", "tz"]].to_numpy(), base[["tx", "ty", "tz"]].to_numpy()[-1])
