@@ -12,7 +12,16 @@ may stop or deflect the part, and the next interval starts from wherever it
 ended (the commanded velocity is not corrected for the deviation). The pose at
 the end of each interval is recorded (k = 0 is the start pose).
 
-Solver: ``SolverXPBD`` (contacts as position constraints, ``mu = 0``). Newton's
+Solver: ``SolverXPBD`` (contacts as position constraints, ``mu = 0``), chosen
+over ``SolverSemiImplicit`` with the paper's ``ke = 1e5``, ``kd = 1000`` (at
+the scaled units) on correctness and speed. On a 28 mm peg / 30 mm hole and
+the AutoMate 00007 plug (CPU, 60 substeps), both insert the straight and the
+0.5 mm-offset peg and the true plug path; but a peg 5 mm off axis, which must
+rest on the block's top face (45 mm short), ended 46.7 mm short with XPBD and
+5.2 mm short with SemiImplicit (penalty forces pushed it into the hole), and
+the plug 5 mm off axis ended 13.3 mm short with XPBD and 2.2 mm short with
+SemiImplicit (pressed through the socket's rim). SemiImplicit also took 2-7x
+longer per rollout (11-37 s against 5-6 s). Newton's
 body velocity ``body_qd`` is (linear velocity of the centre of mass, angular
 velocity), both world frame; ``body_q`` is the pose of the body's frame. Our
 canonical frames have their origin at the centre of mass, so the two coincide,
