@@ -73,8 +73,16 @@ sim:
   max_triangles: 2500
   max_decimation_error: 0.01
   max_substep_motion: 0.02
-  collide_every: 5      # same outcomes as every substep on the reference scenes, a third of the cost
+  collide_every: 5      # on peg-in-hole scenes: the outcomes of every substep at a third of the cost
   batch_size: 16
   split: test
   chunk_assemblies: 2
   workers: 2
+
+report:
+  qualitative_variant: assemblydyno
+  qualitative_setting: gt_order
+  qualitative_assemblies: 3
+  qualitative_max_steps: 6
+  manual_links: 5
+  split: test
