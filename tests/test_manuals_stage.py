@@ -40,7 +40,8 @@ def write_dataset(root: Path, assemblies: list[dict]) -> Path:
             dict(assembly_id=aid, source="test", family="test", n_parts=len(a["meshes"]), split="train", seed=0, scale=scale, plan_time_s=0.0)
         )
         for j, (mesh, pid, kind) in enumerate(zip(a["meshes"], a["part_ids"], a["kinds"])):
-            canon, pose = to_canonical(mesh)
+            # a zero-area mesh has no frame: keep it as it is (identity pose)
+            canon, pose = to_canonical(mesh) if mesh.area > 0 else (mesh.copy(), np.array([1.0, 0, 0, 0, 0, 0, 0]))
             rel = f"meshes/{aid}/{pid}.obj"
             (root / rel).parent.mkdir(parents=True, exist_ok=True)
             canon.export(root / rel)
@@ -114,26 +115,8 @@ def bad_input_assembly() -> dict:
                 categories=["stationary", "insertion", "translational", "translational"])  # fmt: skip
 
 
-def _write_bad(root: Path) -> Path:
-    """Like write_dataset, but the degenerate mesh cannot go through to_canonical."""
-    import assemblybench.geometry.frames as frames
-
-    original = frames.to_canonical
-
-    def safe(mesh):
-        if mesh.area <= 0:
-            return mesh.copy(), np.array([1.0, 0, 0, 0, 0, 0, 0])
-        return original(mesh)
-
-    globals()["to_canonical"] = safe
-    try:
-        return write_dataset(root, [bad_input_assembly()])
-    finally:
-        globals()["to_canonical"] = original
-
-
 def test_bad_input_is_flagged_and_the_manual_still_builds(tmp_path):
-    dataset = _write_bad(tmp_path / "dataset")
+    dataset = write_dataset(tmp_path / "dataset", [bad_input_assembly()])
     out = tmp_path / "manuals"
     tables = build_manuals(dataset, out, ManualsConfig(sizes=[64, 96], table_size=64, score_size=64), progress=False)
     steps = tables["steps"].set_index("part_id")
@@ -148,6 +131,17 @@ def test_bad_input_is_flagged_and_the_manual_still_builds(tmp_path):
     assert (out / "pages" / "bad.html").exists()
     written = schema.read_table(out / "rejects.parquet", schema.REJECTS)
     assert len(written) == 2
+
+
+def test_assembly_without_any_drawable_part_still_builds(tmp_path):
+    flat = trimesh.Trimesh(vertices=[[0, 0, 0], [0.01, 0, 0], [0.02, 0, 0]], faces=[[0, 1, 2]], process=False)
+    assembly = dict(id="nothing", meshes=[flat, flat.copy()], part_ids=["a", "b"], kinds=[None, None],
+                    offsets=[np.zeros(3), np.array([0, 0, 0.1])], categories=["stationary", "translational"])  # fmt: skip
+    dataset = write_dataset(tmp_path / "dataset", [assembly])
+    tables = build_manuals(dataset, tmp_path / "manuals", ManualsConfig(sizes=[64], table_size=64, score_size=64), progress=False)
+    assert tables["steps"].flag.str.contains("degenerate mesh").all()
+    assert "no drawable part in the assembly" in set(tables["rejects"].reason)
+    assert len(tables["camera_ranking"]) == 8
 
 
 @pytest.mark.slow

@@ -54,13 +54,16 @@ void main() {
 """
 
 
+MAX_PARTS = 2047  # part index + 1 is stored exactly in a half float
+
+
 @dataclass
 class GBuffer:
     """Per-pixel render result, row 0 at the top of the picture."""
 
     normal: np.ndarray  # (H, W, 3) view-space unit normals, zero on background
     part: np.ndarray  # (H, W) int32 part index, -1 on background
-    depth: np.ndarray  # (H, W) depth along the view direction, world units; inf on background
+    depth: np.ndarray  # (H, W) float32 depth along the view direction, world units; inf on background
     pixel_size: float  # world length of one pixel
 
 
@@ -125,6 +128,8 @@ class LineArtRenderer:
     def set_meshes(self, meshes: list[trimesh.Trimesh]) -> None:
         """Upload world-frame meshes; their list index is the part index in the G-buffer.
         A mesh without any non-degenerate triangle is kept as an empty slot."""
+        if len(meshes) > MAX_PARTS:
+            raise ValueError(f"{len(meshes)} parts: the part buffer holds at most {MAX_PARTS}")
         for vao, vbo in self._vaos:
             if vao is not None:
                 vao.release()
@@ -141,7 +146,8 @@ class LineArtRenderer:
 
     def _framebuffer(self, size: int):
         if size not in self._fbos:
-            color = self.ctx.texture((size, size), 4, dtype="f4")
+            # half floats: normals need no more, and part index + 1 is exact up to 2048
+            color = self.ctx.texture((size, size), 4, dtype="f2")
             depth = self.ctx.depth_texture((size, size))
             fbo = self.ctx.framebuffer(color_attachments=[color], depth_attachment=depth)
             self._fbos[size] = (fbo, color, depth)
@@ -169,13 +175,14 @@ class LineArtRenderer:
                 continue
             self.program["part_index"].value = float(i)
             vao.render(moderngl.TRIANGLES)
-        buf = np.frombuffer(color.read(), dtype=np.float32).reshape(size, size, 4)[::-1]
+        buf = np.frombuffer(color.read(), dtype=np.float16).astype(np.float32).reshape(size, size, 4)[::-1]
         dbuf = np.frombuffer(depth_tex.read(), dtype=np.float32).reshape(size, size)[::-1]
-        part = np.rint(buf[..., 3]).astype(np.int32) - 1
+        part = (buf[..., 3] + np.float32(0.5)).astype(np.int32) - 1
         fg = part >= 0
-        depth = np.where(fg, framing.depth_from_buffer(dbuf), np.inf)
+        near, span = np.float32(framing.near), np.float32(framing.far - framing.near)
+        depth = np.where(fg, near + dbuf * span, np.float32(np.inf))
         return GBuffer(
-            normal=np.array(buf[..., :3]),
+            normal=buf[..., :3],
             part=part,
             depth=depth,
             pixel_size=framing.pixel_size(size),
@@ -199,8 +206,8 @@ class LineArtRenderer:
         # line covers at least one whole output pixel, whatever its alignment
         grow = max(0, int(round(self.style.line_width * s + 1)) - 2)
         lines = _grow(lines, grow)
-        ink = lines.reshape(size, s, size, s).mean(axis=(1, 3))
-        image = np.clip(np.rint(255 * (1 - ink)), 0, 255).astype(np.uint8)
+        ink = lines.reshape(size, s, size, s).sum(axis=(1, 3), dtype=np.uint16)
+        image = (255 - (ink * 255 + (s * s) // 2) // (s * s)).astype(np.uint8)
         segmentation = g.part[s // 2 :: s, s // 2 :: s]
         return image, segmentation
 
@@ -214,29 +221,29 @@ def line_mask(g: GBuffer, crease_deg: float, depth_tol: float) -> np.ndarray:
     and the pair is a depth discontinuity when both p's prediction of q and q's
     prediction of p miss by more than `depth_tol` world units.
     """
-    part, n, z, pix = g.part, g.normal, g.depth, g.pixel_size
-    cos_crease = np.cos(np.radians(crease_deg))
-    H, W = part.shape
-    lines = np.zeros((H, W), bool)
-    nz = np.minimum(n[..., 2], -0.05)  # grazing faces: bound the slope, never divide by 0
-    for axis, dx, dy in ((1, pix, 0.0), (0, 0.0, -pix)):
-        if axis == 1:
-            p_sl, q_sl = (slice(None), slice(None, -1)), (slice(None), slice(1, None))
-        else:
-            p_sl, q_sl = (slice(None, -1), slice(None)), (slice(1, None), slice(None))
+    part = g.part
+    fg = part >= 0
+    nx, ny, nz = (g.normal[..., i] for i in range(3))
+    z = np.where(fg, g.depth, np.float32(0.0)).astype(np.float32, copy=False)
+    inv_nz = 1.0 / np.minimum(nz, -0.05)  # grazing faces: bound the slope, never divide by 0
+    # depth change predicted by each pixel's tangent plane for one step right / one row down
+    step_x = -nx * inv_nz * np.float32(g.pixel_size)
+    step_y = ny * inv_nz * np.float32(g.pixel_size)
+    cos_crease = np.float32(np.cos(np.radians(crease_deg)))
+    tol = np.float32(depth_tol)
+    lines = np.zeros(part.shape, bool)
+    for step, (p_sl, q_sl) in (
+        (step_x, ((slice(None), slice(None, -1)), (slice(None), slice(1, None)))),
+        (step_y, ((slice(None, -1), slice(None)), (slice(1, None), slice(None)))),
+    ):
         pp, pq = part[p_sl], part[q_sl]
         boundary = pp != pq
-        same = (~boundary) & (pp >= 0)
-        dot = np.sum(n[p_sl] * n[q_sl], axis=-1)
-        crease = same & (dot < cos_crease)
+        same = ~boundary & fg[p_sl]
+        dot = nx[p_sl] * nx[q_sl] + ny[p_sl] * ny[q_sl] + nz[p_sl] * nz[q_sl]
+        crease = dot < cos_crease
         zp, zq = z[p_sl], z[q_sl]
-        slope_p = -(n[p_sl][..., 0] * dx + n[p_sl][..., 1] * dy) / nz[p_sl]
-        slope_q = -(n[q_sl][..., 0] * dx + n[q_sl][..., 1] * dy) / nz[q_sl]
-        with np.errstate(invalid="ignore"):
-            miss_p = np.abs(zq - (zp + slope_p))
-            miss_q = np.abs(zp - (zq - slope_q))
-        contour = same & (miss_p > depth_tol) & (miss_q > depth_tol)
-        edge = boundary | crease | contour
+        contour = (np.abs(zq - zp - step[p_sl]) > tol) & (np.abs(zp - zq + step[q_sl]) > tol)
+        edge = boundary | (same & (crease | contour))
         lines[p_sl] |= edge
         lines[q_sl] |= edge
     return lines

@@ -16,7 +16,7 @@ import re
 import time
 import urllib.error
 import urllib.request
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Protocol
 
 import numpy as np
@@ -89,7 +89,6 @@ class ManualContext:
     chosen_camera: int = 0
     best_camera_per_part: np.ndarray | None = None  # (N,) camera with most pixels of the part
     image_size: int = 512
-    extra: dict = field(default_factory=dict)
 
 
 class InstructionWriter(Protocol):
