@@ -77,6 +77,7 @@ def test_clean_name_drops_colour_orientation_and_plural():
     assert clean_name("red hex bolts") == "hex bolt"
     assert clean_name("Feet") == "foot"
     assert clean_name("Horizontal") == "part"
+    assert clean_name("t-nuts") == "t-nut"
 
 
 def test_group_by_extents_uses_relative_tolerance():

@@ -50,7 +50,7 @@ def write_dataset(root: Path, assemblies: list[dict]) -> Path:
             rows["parts"].append(
                 dict(assembly_id=aid, part_id=pid, name=kind, kind=kind, group_id=j, mesh_path=rel,
                      extent_x=float(ext[0]), extent_y=float(ext[1]), extent_z=float(ext[2]),
-                     volume=float(abs(canon.volume)) if len(canon.faces) else 0.0, n_points=256)
+                     volume=float(abs(canon.volume)) if canon.area > 0 else 0.0, n_points=256)
             )
             rows["points"].append(dict(assembly_id=aid, part_id=pid, points=[list(map(float, p)) for p in pts]))
             traj = a["trajectories"][j] if "trajectories" in a else straight_trajectory(pose, a["offsets"][j])

@@ -1,4 +1,7 @@
 # Instruction manuals: line-art diagrams, camera choice, part names, step texts, pages.
+# The diagrams (<manuals>/diagrams/) and pages (<manuals>/pages/) are written beside
+# the tables; steps.parquet names every diagram. They are not declared as outputs so
+# that a failed run keeps them and the per-assembly cache (<manuals>/cache/) resumes.
 
 MANUALS = f"{RESULTS}/manuals"
 MANUALS_TABLES = [f"{MANUALS}/{t}.parquet" for t in ("steps", "part_names", "camera_ranking", "rejects")]
@@ -9,17 +12,14 @@ rule manuals_render:
         DATASET_TABLES,
     output:
         MANUALS_TABLES,
-        diagrams=directory(f"{MANUALS}/diagrams"),
-        pages=directory(f"{MANUALS}/pages"),
     log:
         f"{LOGS}/manuals_render.log",
     benchmark:
         f"{BENCH}/manuals_render.tsv"
     params:
         config=stage_config("manuals"),
-        code=code_digest("manuals", "io"),
+        code=code_digest("manuals", "io", "geometry"),
         dataset=DATASET,
         out=MANUALS,
     shell:
-        "assemblybench manuals --dataset {params.dataset} --out {params.out} --config {params.config:q} "
-        "--no-progress > {log} 2>&1"
+        "assemblybench manuals --dataset {params.dataset} --out {params.out} --config {params.config:q} > {log} 2>&1"

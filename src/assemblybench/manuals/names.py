@@ -31,7 +31,8 @@ IRREGULAR_PLURALS = {"feet": "foot", "teeth": "tooth", "legs": "leg", "axes": "a
 
 def clean_name(text: str) -> str:
     """Lowercase, singular, words only, no colour or orientation words ("Left_Side_Panels" -> "side panel")."""
-    words = [w for w in re.split(r"[^a-z0-9]+", str(text).lower()) if w and w not in BANNED_WORDS]
+    words = [w.strip("-") for w in re.split(r"[^a-z0-9-]+", str(text).replace("_", " ").lower())]
+    words = [w for w in words if w and w not in BANNED_WORDS]
     if not words:
         return "part"
     last = words[-1]
