@@ -10,6 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
+import matplotlib.ticker
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -227,6 +228,7 @@ def plot_qualitative(dataset, poses: pd.DataFrame, steps: pd.DataFrame, manuals_
                     shown.append(pts)
             _equal_axes(ax3, np.concatenate(shown + world))
             ax3.set_axis_off()
+            ax3.set_box_aspect((1, 1, 1), zoom=1.35)  # 3-D axes leave a wide margin by default
             ax3.set_title(f"{record.categories[j]}", fontsize=7)
     fig.suptitle(f"Predicted trajectories at time steps {', '.join(str(k + 1) for k in frames)} (light to dark)", y=1.0)
     fig.tight_layout()
@@ -245,21 +247,23 @@ def plot_friction(friction: pd.DataFrame | None, path: str | Path) -> list[Path]
     """The friction ablation's (metric, value) rows as bars (shares in %)."""
     from .result_tables import _is_share
 
-    fig, ax = plt.subplots(figsize=(6, 0.5 + 0.45 * max(len(friction) if friction is not None else 1, 1)))
+    n = len(friction) if friction is not None else 1
+    fig, ax = plt.subplots(figsize=(7, 1.4 + 0.45 * max(n, 1)))
     if friction is None or friction.empty:
         _empty(ax, "not run")
     else:
         names = list(friction.metric)
         values = [v * 100 if _is_share(m) else v for m, v in zip(friction.metric, friction.value.astype(float))]
         y = np.arange(len(names))
-        ax.barh(y, values, color=["#8c564b" if "default" in n or "friction" in n else "#17becf" for n in names])
+        ax.barh(y, values, color=[plt.cm.tab10(i % 10) for i in range(len(names))], height=0.6)
         for yi, v in zip(y, values):
             ax.text(v, yi, f" {v:.1f}", va="center", fontsize=8)
         ax.set_yticks(y, [f"{n} (%)" if _is_share(n) else n for n in names], fontsize=8)
         ax.invert_yaxis()
-        ax.set_xlabel("value")
+        ax.set_xlabel("value (shares in %)")
+        ax.set_xlim(0, max(max(values) * 1.15, 1e-9))
         ax.grid(axis="x", alpha=0.3)
-    ax.set_title("Friction ablation: ground-truth replay with Newton's default friction")
+    ax.set_title("Friction ablation: true trajectories replayed with friction on and off", fontsize=10)
     fig.tight_layout()
     return save(fig, path)
 
@@ -300,6 +304,9 @@ def plot_training_curves(curves: dict[str, pd.DataFrame], path: str | Path, n_co
             ax.plot(wide.index, values, "--" if str(col).startswith("val") else "-", lw=1.2, label=str(col))
         if positive and len(wide):
             ax.set_yscale("log")
+            ax.yaxis.set_major_locator(matplotlib.ticker.LogLocator(subs=(1, 2, 5)))
+            ax.yaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+            ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_title(title, fontsize=9)
         ax.set_xlabel("epoch")
         ax.grid(alpha=0.3)

@@ -1,0 +1,141 @@
+"""Figures, the report page and the `report` subcommand on a hand-built results folder."""
+
+from __future__ import annotations
+
+import argparse
+import re
+
+import pandas as pd
+import pytest
+from test_report_fixtures import full_metrics, write_results
+
+from assemblybench.report import figures
+from assemblybench.report.build import FIGURES, TABLES
+from assemblybench.stages import report as stage
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    return write_results(tmp_path_factory.mktemp("report") / "results")
+
+
+def _run(argv):
+    parser = argparse.ArgumentParser()
+    stage.register(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["report", *argv])
+    return args.func(args)
+
+
+def _assert_written(paths):
+    assert {p.suffix for p in paths} == {".png", ".pdf"}
+    for p in paths:
+        assert p.exists() and p.stat().st_size > 1000, p
+
+
+@pytest.mark.slow
+def test_figure_builders(tmp_path):
+    metrics = {(v, s): full_metrics(v, s, b) for v, b in (("assemblydyno", 1.0), ("manualpa", -5.0)) for s in ("standard", "gt_order")}
+    _assert_written(figures.plot_steps(metrics, tmp_path / "steps.png", bin_edges=[2, 3, 4, 5, 6, 8, 10]))
+    _assert_written(figures.plot_translation_error(metrics, tmp_path / "err.png"))
+    _assert_written(figures.plot_steps({}, tmp_path / "steps_empty.png"))  # nothing run: "not run" panels, no crash
+    _assert_written(figures.plot_text_effect(None, tmp_path / "text.png"))
+    _assert_written(figures.plot_friction(pd.DataFrame({"metric": ["stuck_share"], "value": [0.2]}), tmp_path / "friction.png"))
+    wide = pd.DataFrame({"epoch": [0, 1, 2], "loss": [3.0, 2.0, 1.5], "val_loss": [3.5, 2.5, 2.0]})
+    _assert_written(figures.plot_training_curves({"wide": wide}, tmp_path / "curves.png"))
+
+
+@pytest.mark.slow
+def test_report_stage_writes_every_table_figure_and_page(results):
+    extra = results / "extra"
+    assert _run(["--results", str(results), "--variants", str(results / "no_variants.tsv"),
+                 "--friction", str(extra / "friction.parquet"), "--postprocess", str(extra / "postprocess.parquet"),
+                 "--classical", str(extra / "classical.parquet"),
+                 "--training-curves", str(results / "variants" / "assemblydyno" / "trajectory_curve.parquet"),
+                 "--config", '{"sim": {"gravity": 0.0, "substeps": 60}, "metrics": {"step_bin_edges": [2, 3, 4, 5, 6, 8, 10]}}']) == 0
+    for stem in TABLES:
+        for ext in ("md", "csv", "tex"):
+            assert (results / "tables" / f"{stem}.{ext}").exists(), (stem, ext)
+    for stem in FIGURES:
+        for ext in ("png", "pdf"):
+            assert (results / "figures" / f"{stem}.{ext}").exists(), (stem, ext)
+    main = pd.read_csv(results / "tables" / "main.csv", dtype=str)
+    row = main[(main.Model == "AssemblyDyno") & (main.Setting == "Standard setting")].iloc[0]
+    assert row["PA (%)"] == "71.00 (71.21)"
+    assert main[main.Model == "w/o trajectory"]["PA (%)"].str.startswith("not run").all()
+    assert "| Setting | Model | KD |" in (results / "tables" / "main.md").read_text()
+    assert r"\toprule" in (results / "tables" / "main.tex").read_text()
+    sanity = (results / "tables" / "simulator_sanity.md").read_text()
+    assert "95.00" in sanity and "stuck_share_default_friction (%) | 25.00" in sanity
+
+    html = (results / "report" / "index.html").read_text()
+    for stem, (title, _) in TABLES.items():
+        assert re.search(re.escape(title.replace("&", "&amp;")), html), title
+    for stem, (title, _) in FIGURES.items():
+        assert f"Figure: {title}" in html
+    assert html.count("data:image/png;base64,") == len(FIGURES)  # no dataset_stats figure in this folder
+    assert html.count("<table") == len(TABLES)
+    assert 'href="../manuals/pages/asm_a.html"' in html  # relative to report/
+    assert "71.00 (71.21)" in html
+
+
+def test_report_page_refuses_missing_tables(tmp_path):
+    with pytest.raises(FileNotFoundError, match="report --only tables"):
+        _run(["--results", str(tmp_path), "--only", "page"])
+
+
+def _cli_has_report() -> bool:
+    from assemblybench.cli import build_parser
+
+    return "report" in build_parser()._subparsers._group_actions[0].choices
+
+
+@pytest.mark.slow
+def test_report_rules_build_the_page_with_snakemake(tmp_path):
+    """report_tables, report_figures and report_page run on a hand-built results folder."""
+    import os
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[1]
+    results = write_results(tmp_path / "results" / "default")
+    (tmp_path / "config").mkdir()
+    shutil.copy(repo / "config" / "variants.tsv", tmp_path / "config" / "variants.tsv")
+    names = pd.read_csv(tmp_path / "config" / "variants.tsv", sep="\t").name
+    for variant in names:  # every variant "run": copies of the wo_text tables under its name
+        for setting in ("standard", "gt_order"):
+            path = results / "metrics" / variant / f"{setting}.parquet"
+            if not path.exists():
+                frame = pd.read_parquet(results / "metrics" / "wo_text" / f"{setting}.parquet").assign(variant=variant)
+                from assemblybench.io import schema
+
+                schema.write_table(frame, path, schema.METRICS)
+        curve = results / "variants" / variant / "trajectory_curve.parquet"
+        if not curve.exists():
+            curve.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy(results / "variants" / "assemblydyno" / "trajectory_curve.parquet", curve)
+    shutil.copy(results / "metrics" / "text_effect" / "assemblydyno_vs_wo_text_gt_order.parquet",
+                results / "metrics" / "text_effect" / "assemblydyno_vs_wo_text_standard.parquet")
+    snakefile = tmp_path / "Snakefile"
+    rules = repo / "workflow" / "rules"
+    snakefile.write_text(f'configfile: "{repo / "config" / "config.yaml"}"\n'
+                         f'include: "{rules / "common.smk"}"\ninclude: "{rules / "dataset.smk"}"\ninclude: "{rules / "report.smk"}"\n')
+    bin_dir = Path(sys.executable).parent
+    path = f"{bin_dir}:{os.environ.get('PATH', '')}"
+    if not _cli_has_report():  # until cli.py lists the stage, a shim that adds it
+        shim = tmp_path / "bin" / "assemblybench"
+        shim.parent.mkdir()
+        shim.write_text(f"#!{sys.executable}\nimport sys\nfrom assemblybench import cli\n"
+                        "cli.STAGE_MODULES.append('assemblybench.stages.report')\nsys.exit(cli.main())\n")
+        shim.chmod(0o755)
+        path = f"{shim.parent}:{path}"
+    env = {**os.environ, "PATH": path}
+    run = subprocess.run([str(bin_dir / "snakemake"), "--snakefile", str(snakefile), "-d", str(tmp_path), "--cores", "1",
+                          "results/default/report/index.html"], capture_output=True, text=True, env=env)
+    assert run.returncode == 0, run.stderr[-3000:]
+    html = (results / "report" / "index.html").read_text()
+    assert "Dataset statistics" in html and html.count("data:image/png;base64,") == len(FIGURES) + 1
+    for stem in TABLES:
+        assert (tmp_path / "logs" / "default" / "report" / "tables.log").exists()
+        assert (results / "tables" / f"{stem}.tex").exists()

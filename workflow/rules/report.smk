@@ -1,0 +1,119 @@
+# Result tables (Markdown, CSV, LaTeX), figures (PNG, PDF) and the HTML report.
+#
+# Inputs of experiments outside the variant table -- the friction ablation, the
+# physics post-processing and classical planning, each a small Parquet -- go in
+# REPORT_EXTRA_INPUTS (name -> path) where the rules that make them are
+# included; a name left out is reported as "not run". Names: friction,
+# postprocess, classical, rollouts (ROLLOUTS of the qualitative variant).
+
+import pandas as pd
+
+from assemblybench.report.build import FIGURES as REPORT_FIGURES
+from assemblybench.report.build import TABLES as REPORT_TABLES
+
+REPORT_VARIANTS = list(pd.read_csv("config/variants.tsv", sep="\t", dtype=str, keep_default_na=False)["name"])
+REPORT_SETTINGS = ["standard", "gt_order"]
+REPORT_EXTRA_INPUTS = globals().get("REPORT_EXTRA_INPUTS", {})
+REPORT_QUALITATIVE = config.get("report", {}).get("qualitative_variant", "assemblydyno")
+REPORT_TEXT_PAIR = ("assemblydyno", "wo_text")
+REPORT_TABLE_FILES = [f"{RESULTS}/tables/{t}.{ext}" for t in REPORT_TABLES for ext in ("md", "csv", "tex")]
+REPORT_FIGURE_FILES = [f"{RESULTS}/figures/{f}.{ext}" for f in REPORT_FIGURES for ext in ("png", "pdf")]
+
+
+def report_metrics_inputs(wildcards=None):
+    """METRICS of every variant in both settings, the simulator check and the text-effect tables."""
+    inputs = {
+        "metrics": [f"{RESULTS}/metrics/{v}/{s}.parquet" for v in REPORT_VARIANTS for s in REPORT_SETTINGS],
+        "gt_sim": f"{RESULTS}/metrics/ground_truth_sim.parquet",
+        "gt_sim_exceptions": f"{RESULTS}/tables/ground_truth_sim_exceptions.parquet",
+    }
+    if all(v in REPORT_VARIANTS for v in REPORT_TEXT_PAIR):
+        full, ablation = REPORT_TEXT_PAIR
+        inputs["text_effect"] = [f"{RESULTS}/metrics/text_effect/{full}_vs_{ablation}_{s}.parquet" for s in REPORT_SETTINGS]
+    return inputs
+
+
+def report_figure_inputs(wildcards=None):
+    inputs = report_metrics_inputs()
+    inputs["training_curves"] = [f"{RESULTS}/variants/{v}/trajectory_curve.parquet" for v in REPORT_VARIANTS] + [
+        f"{RESULTS}/order/{key}/order_curve.parquet" for key in globals().get("VARIANT_OF_ORDER", {})
+    ]
+    inputs["dataset"] = DATASET_TABLES
+    inputs["manual_steps"] = f"{RESULTS}/manuals/steps.parquet"
+    if REPORT_QUALITATIVE in REPORT_VARIANTS:
+        inputs["predictions"] = f"{RESULTS}/variants/{REPORT_QUALITATIVE}/predictions.parquet"
+    return inputs
+
+
+def report_flags(input) -> str:
+    """Command-line flags for the inputs a rule has (absent ones are reported as not run)."""
+    flags = []
+    for name in ("gt_sim", "gt_sim_exceptions", "friction", "postprocess", "classical", "predictions", "rollouts"):
+        if hasattr(input, name):
+            flags.append(f"--{name.replace('_', '-')} {getattr(input, name)}")
+    for name in ("text_effect", "training_curves"):
+        if hasattr(input, name):
+            flags.append(f"--{name.replace('_', '-')} " + " ".join(getattr(input, name)))
+    return " ".join(flags)
+
+
+rule report_tables:
+    input:
+        unpack(lambda wildcards: {**report_metrics_inputs(), **{k: v for k, v in REPORT_EXTRA_INPUTS.items() if k != "rollouts"}}),
+        variants="config/variants.tsv",
+    output:
+        REPORT_TABLE_FILES,
+    log:
+        f"{LOGS}/report/tables.log",
+    benchmark:
+        f"{BENCH}/report/tables.tsv"
+    params:
+        config=stage_config("report", "metrics", "sim"),
+        code=code_digest("report", "stages/report"),
+        flags=lambda wildcards, input: report_flags(input),
+        results=RESULTS,
+    shell:
+        "assemblybench report --results {params.results} --only tables --variants {input.variants} {params.flags} "
+        "--config {params.config:q} 2> {log}"
+
+
+rule report_figures:
+    input:
+        unpack(lambda wildcards: {**report_figure_inputs(), **REPORT_EXTRA_INPUTS}),
+        variants="config/variants.tsv",
+    output:
+        REPORT_FIGURE_FILES,
+    log:
+        f"{LOGS}/report/figures.log",
+    benchmark:
+        f"{BENCH}/report/figures.tsv"
+    params:
+        config=stage_config("report", "metrics", "sim"),
+        code=code_digest("report", "stages/report"),
+        flags=lambda wildcards, input: report_flags(input),
+        results=RESULTS,
+    shell:
+        "assemblybench report --results {params.results} --only figures --variants {input.variants} {params.flags} "
+        "--config {params.config:q} 2> {log}"
+
+
+rule report_page:
+    input:
+        REPORT_TABLE_FILES,
+        REPORT_FIGURE_FILES,
+        dataset_stats=[f"{RESULTS}/tables/dataset_stats.csv", f"{RESULTS}/figures/dataset_stats.png"],
+        manual_steps=f"{RESULTS}/manuals/steps.parquet",
+        variants="config/variants.tsv",
+    output:
+        f"{RESULTS}/report/index.html",
+    log:
+        f"{LOGS}/report/page.log",
+    benchmark:
+        f"{BENCH}/report/page.tsv"
+    params:
+        config=stage_config("report", "metrics", "sim"),
+        code=code_digest("report", "stages/report"),
+        results=RESULTS,
+    shell:
+        "assemblybench report --results {params.results} --only page --variants {input.variants} --page {output} "
+        "--config {params.config:q} 2> {log}"
