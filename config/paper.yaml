@@ -78,3 +78,11 @@ sim:
   split: test
   chunk_assemblies: 64
   workers: 1
+
+report:
+  qualitative_variant: assemblydyno
+  qualitative_setting: gt_order
+  qualitative_assemblies: 3
+  qualitative_max_steps: 6
+  manual_links: 5
+  split: test

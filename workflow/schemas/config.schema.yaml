@@ -272,3 +272,16 @@ properties:
       split: {type: ["string", "null"], default: test, description: "Split whose true trajectories simulate-gt replays; null for every assembly."}
       chunk_assemblies: {type: integer, minimum: 1, default: 4, description: "Assemblies per cached chunk of the simulate stage (resumability)."}
       workers: {type: integer, minimum: 1, default: 1, description: "Processes of the simulate stage (one chunk each)."}
+
+  report:
+    type: object
+    default: {}
+    description: Result tables, figures and the HTML report (report stage).
+    additionalProperties: false
+    properties:
+      qualitative_variant: {type: string, default: assemblydyno, description: "Variant whose trajectories the qualitative figure shows."}
+      qualitative_setting: {type: string, enum: [standard, gt_order], default: gt_order, description: "Setting of the qualitative figure's trajectories."}
+      qualitative_assemblies: {type: integer, minimum: 0, default: 3, description: "Assemblies in the qualitative figure (one with an insertion step first, then by id)."}
+      qualitative_max_steps: {type: integer, minimum: 1, default: 6, description: "Steps shown per assembly in the qualitative figure."}
+      manual_links: {type: integer, minimum: 0, default: 5, description: "Manual pages linked from the report page."}
+      split: {type: string, default: test, description: "Split the qualitative assemblies are drawn from."}
