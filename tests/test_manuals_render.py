@@ -74,6 +74,8 @@ def test_segmentation_ids_and_occluding_contour_inside_one_part(renderer):
         r, c = np.rint(to_pixels(framing, np.array([centre], float), SIZE)[0]).astype(int)
         assert seg[r, c] == index
     assert set(np.unique(seg)) == {-1, 0, 1}
+    # the cheap id-only map used for the camera counts agrees with the diagram's segmentation
+    assert np.mean(renderer.part_index_map(framing, SIZE) == seg) > 0.98
     # one part made of a near and a far box whose front faces are parallel: only the
     # depth test can draw the near box's edge over the far box
     near = trimesh.creation.box((1, 1, 1))

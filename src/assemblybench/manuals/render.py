@@ -155,6 +155,21 @@ class LineArtRenderer:
 
     def gbuffer(self, framing: Framing, size: int, visible: list[int] | None = None) -> GBuffer:
         """Render parts `visible` (default all) into a `size` x `size` G-buffer."""
+        color, depth_tex = self._render(framing, size, visible)
+        buf = np.frombuffer(color.read(), dtype=np.float16).astype(np.float32).reshape(size, size, 4)[::-1]
+        dbuf = np.frombuffer(depth_tex.read(), dtype=np.float32).reshape(size, size)[::-1]
+        part = (buf[..., 3] + np.float32(0.5)).astype(np.int32) - 1
+        fg = part >= 0
+        near, span = np.float32(framing.near), np.float32(framing.far - framing.near)
+        depth = np.where(fg, near + dbuf * span, np.float32(np.inf))
+        return GBuffer(
+            normal=buf[..., :3],
+            part=part,
+            depth=depth,
+            pixel_size=framing.pixel_size(size),
+        )
+
+    def _render(self, framing: Framing, size: int, visible: list[int] | None):
         import moderngl
 
         fbo, color, depth_tex = self._framebuffer(size)
@@ -175,22 +190,13 @@ class LineArtRenderer:
                 continue
             self.program["part_index"].value = float(i)
             vao.render(moderngl.TRIANGLES)
-        buf = np.frombuffer(color.read(), dtype=np.float16).astype(np.float32).reshape(size, size, 4)[::-1]
-        dbuf = np.frombuffer(depth_tex.read(), dtype=np.float32).reshape(size, size)[::-1]
-        part = (buf[..., 3] + np.float32(0.5)).astype(np.int32) - 1
-        fg = part >= 0
-        near, span = np.float32(framing.near), np.float32(framing.far - framing.near)
-        depth = np.where(fg, near + dbuf * span, np.float32(np.inf))
-        return GBuffer(
-            normal=buf[..., :3],
-            part=part,
-            depth=depth,
-            pixel_size=framing.pixel_size(size),
-        )
+        return color, depth_tex
 
     def part_index_map(self, framing: Framing, size: int, visible: list[int] | None = None) -> np.ndarray:
         """(size, size) int32 part index per pixel, -1 on background (for pixel counts)."""
-        return self.gbuffer(framing, size, visible).part
+        color, _ = self._render(framing, size, visible)
+        alpha = np.frombuffer(color.read(), dtype=np.float16).reshape(size, size, 4)[::-1, :, 3]
+        return alpha.astype(np.int32) - 1  # exact small integers in half floats
 
     def draw(self, framing: Framing, size: int, visible: list[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Line-art diagram and its segmentation at output `size`.
