@@ -95,12 +95,13 @@ def test_orientation_varies_with_seed():
 
 
 def test_sample_assemblies_is_deterministic_and_balanced():
-    a = sample_assemblies(56, seed=3)
-    assert a == sample_assemblies(56, seed=3)
-    assert a != sample_assemblies(56, seed=4)
+    n = 4 * len(FAMILIES)
+    a = sample_assemblies(n, seed=3)
+    assert a == sample_assemblies(n, seed=3)
+    assert a != sample_assemblies(n, seed=4)
     counts = Counter(f for f, _ in a)
     assert set(counts) == set(FAMILIES) and set(counts.values()) == {4}
-    assert len({s for _, s in a}) == 56
+    assert len({s for _, s in a}) == n
     sub = sample_assemblies(10, seed=0, families=["hinge", "bayonet"])
     assert {f for f, _ in sub} == {"hinge", "bayonet"}
     with pytest.raises(KeyError, match="unknown assembly families"):
@@ -127,13 +128,14 @@ def _axis_xy(part):
     return part.mesh.bounds.mean(0)[:2]
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2, 5])
-def test_bayonet_cap_needs_turn_then_lift(seed):
+@pytest.mark.parametrize("family,seed", [("bayonet", 0), ("bayonet", 1), ("bayonet", 2), ("bayonet", 5),
+                                         ("twist_tube", 0), ("twist_tube", 3)])
+def test_bayonet_cap_needs_turn_then_lift(family, seed):
     rng = np.random.default_rng(seed)
     g = bayonet_geometry(rng, clearance(rng))  # the builder's first draws, replayed
-    parts = local_parts("bayonet", seed)
-    block = to_manifold(next(p for p in parts if p.kind == "block").mesh)
-    cap = next(p for p in parts if p.kind == "cap")
+    parts = local_parts(family, seed)
+    block = to_manifold(next(p for p in parts if p.kind in ("block", "housing")).mesh)
+    cap = next(p for p in parts if p.kind == "cap")  # the upper cap: its axis is +z
     cx, cy = _axis_xy(cap)
     pivot = (cx, cy, 0.0)
     assert overlap(to_manifold(cap.mesh), block) < FREE

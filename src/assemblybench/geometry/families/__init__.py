@@ -19,7 +19,7 @@ from .fastened import bolted_plates, dowel_blocks, flange_coupling, housing_lid
 from .furniture import panel_cabinet
 from .hinge import hinge
 from .rails import brackets_on_rail, rail_slider
-from .twist import bayonet, quarter_turn, threaded
+from .twist import bayonet, quarter_turn, threaded, twist_tube
 
 FAMILIES: dict[str, FamilySpec] = {
     "bolted_plates": FamilySpec(bolted_plates, "2-3 plates clamped by hex bolts, nuts and optional washers"),
@@ -34,6 +34,7 @@ FAMILIES: dict[str, FamilySpec] = {
     "wheel_axle": FamilySpec(wheel_axle, "wheel or V-pulley on an axle in a fork with spacers and end caps"),
     "panel_cabinet": FamilySpec(panel_cabinet, "flat-pack cabinet of panels joined by dowels, optional grooved back"),
     "bayonet": FamilySpec(bayonet, "block with bayonet ports; caps with lugs locked in L-slots (turn, then lift)"),
+    "twist_tube": FamilySpec(twist_tube, "tube closed at both ends by bayonet caps in L-slots of its wall"),
     "threaded": FamilySpec(threaded, "multi-start helical thread: jar and screw lid, or threaded plugs in a block"),
     "quarter_turn": FamilySpec(quarter_turn, "panel on a raised frame held by quarter-turn cross-lug fasteners"),
 }

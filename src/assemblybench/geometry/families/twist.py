@@ -15,7 +15,7 @@ import numpy as np
 from manifold3d import JoinType
 
 from ..primitives import (
-    EPS, box, cylinder, difference, helical, hex_prism, lobed_section, rotation, sector, union, washer,
+    EPS, box, cylinder, difference, helical, hex_prism, lobed_section, place, rotation, sector, union, washer,
 )
 from .base import MM, PartList, clearance, uniform_mm
 
@@ -65,9 +65,10 @@ def bayonet(rng: np.random.Generator):
     """A block with 1-3 bayonet ports, each closed by a cap turned into its L-slots."""
     c = clearance(rng)
     g = bayonet_geometry(rng, c)
-    n_ports = int(rng.choice([1, 1, 2, 3]))
+    n_ports = int(rng.choice([1, 2, 2, 3, 4]))
     cap, cutters, plug_depth = bayonet_cap(g, c)
     pitch = 2 * g["flange_r"] + uniform_mm(rng, 5, 20)
+    n_ports = max(1, min(n_ports, int(0.3 // pitch)))  # the block stays under 30 cm
     xs = [(k - (n_ports - 1) / 2) * pitch for k in range(n_ports)]
     hb = plug_depth + c + uniform_mm(rng, 5, 20)
     half_y = g["flange_r"] + uniform_mm(rng, 3, 15)
@@ -77,6 +78,25 @@ def bayonet(rng: np.random.Generator):
     parts.add(block, "block")
     for x in xs:
         parts.add(cap, "cap", R=rotation("z", float(rng.choice([0.0, 360.0 / g["n_lugs"]]))), t=(x, 0.0, 0.0))
+    return parts
+
+
+def twist_tube(rng: np.random.Generator):
+    """A tube closed at both ends by bayonet caps (a lamp body, a filter housing)."""
+    c = clearance(rng)
+    g = bayonet_geometry(rng, c)
+    cap, cutters, plug_depth = bayonet_cap(g, c)
+    r_out = g["flange_r"] - float(rng.uniform(0.0, 0.5)) * (g["flange_r"] - g["ri"] - g["lug_depth"] - c - 2 * MM)
+    length = 2 * (plug_depth + c) + uniform_mm(rng, 5, 120)
+    body = cylinder(r_out, -length, 0.0, 48)
+    flip = np.diag([1.0, -1.0, -1.0])  # the lower port: the same socket turned upside down
+    lower = [place(m, flip, (0.0, 0.0, -length)) for m in cutters]
+    body = difference(body, cutters + lower + [cylinder(g["ri"] - 2 * MM, -length - EPS, EPS, 48)])
+    parts = PartList()
+    parts.add(body, "housing")
+    turn = 360.0 / g["n_lugs"]  # caps may sit in any of the equivalent lug positions
+    parts.add(cap, "cap", R=rotation("z", turn * int(rng.integers(g["n_lugs"]))))
+    parts.add(cap, "cap", R=flip @ rotation("z", turn * int(rng.integers(g["n_lugs"]))), t=(0.0, 0.0, -length))
     return parts
 
 
@@ -114,7 +134,7 @@ def threaded(rng: np.random.Generator):
         parts.add(jar, "jar")
         parts.add(lid, "lid")
         return parts
-    n = int(rng.choice([1, 1, 2]))
+    n = int(rng.choice([1, 2, 2]))  # each tapped hole costs ~1,600 triangles of the block
     length = g["length"]
     af = 2 * (r + a) + uniform_mm(rng, 4, 10)
     head_h = uniform_mm(rng, 4, 10)
