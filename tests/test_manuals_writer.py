@@ -115,3 +115,30 @@ def test_missing_server_url_is_a_clear_error(monkeypatch):
     with pytest.raises(ValueError, match="base_url"):
         make_writer("openai", ChatConfig())
     assert make_writer("template").__class__.__name__ == "TemplateWriter"
+
+
+def test_build_with_chat_writer_uses_rendered_diagrams(stub_server, tmp_path):
+    import trimesh
+
+    from assemblybench.io.dataset import AssemblyRecord
+    from assemblybench.manuals.build import build_assembly
+    from assemblybench.manuals.config import ManualsConfig
+    from assemblybench.manuals.render import LineArtRenderer
+
+    T = 12
+    base, peg = trimesh.creation.box((0.1, 0.1, 0.02)), trimesh.creation.box((0.02, 0.02, 0.05))
+    traj = np.zeros((2, T, 7))
+    traj[..., 0] = 1.0
+    traj[1, :, 6] = np.linspace(0.2, 0.035, T)
+    record = AssemblyRecord("toy", "train", 10.0, ["base", "peg"], [None, None], [None, None], np.array([0, 1]),
+                            ["stationary", "translational"], [base, peg], np.zeros((2, 8, 3)), traj)  # fmt: skip
+    Stub.answers = ['{"name": "Base"}', '{"name": "Peg"}', '{"text": "Lay the base down."}', '{"text": "Put the peg on the base."}']
+    cfg = ManualsConfig(sizes=[64], table_size=64, score_size=64, writer="openai")
+    writer = make_writer("openai", ChatConfig(base_url=stub_server, api_key_env="NO_SUCH_KEY"))
+    with LineArtRenderer(cfg.line_style()) as renderer:
+        manual = build_assembly(record, cfg, tmp_path, renderer, writer)
+    assert [s["text"] for s in manual.steps] == ["Lay the base down.", "Put the peg on the base."]
+    assert [p["name"] for p in manual.part_names] == ["base", "peg"] and manual.part_names[0]["source"] == "vlm"
+    first_image = decode(Stub.requests[0]["body"]["messages"][0]["content"][1]["image_url"]["url"])
+    assert first_image.shape == (64, 64, 3) and (first_image < 128).any()  # a real line drawing
+    assert Stub.requests[0]["auth"] is None  # no key in the environment: no header
