@@ -8,7 +8,6 @@ dataset:
   families: []
   imports: []
   n_points: 1000
-  trajectory_steps: 12
   splits: {train: 0.8, val: 0.1, test: 0.1}
   max_overlap: 0.01
   workers: 16

@@ -19,13 +19,13 @@ from tqdm import tqdm
 def _timed_build(args):
     from .dataset import build_one
 
-    source, cfg, planner, categories, out_dir = args
+    source, cfg, planner, trajectory, out_dir = args
     start = time.perf_counter()
-    rows = build_one(source, cfg, planner, categories, Path(out_dir))
+    rows = build_one(source, cfg, planner, trajectory, Path(out_dir))
     return source.assembly_id, time.perf_counter() - start, rows.get("plan_time_s", np.nan), "assembly" in rows
 
 
-def bench_dataset(cfg, planner, categories, seed: int, n: int, workers: int) -> pd.DataFrame:
+def bench_dataset(cfg, planner, trajectory, seed: int, n: int, workers: int) -> pd.DataFrame:
     """Generation + planning of `n` fresh assemblies, one process and `workers` processes.
 
     Rows: metric, value. Throughput in assemblies per minute; planner time per
@@ -39,7 +39,7 @@ def bench_dataset(cfg, planner, categories, seed: int, n: int, workers: int) -> 
     per_assembly = None
     for n_proc in sorted({1, workers}):
         with tempfile.TemporaryDirectory() as tmp:
-            jobs = [(s, cfg, planner, categories, tmp) for s in sources]
+            jobs = [(s, cfg, planner, trajectory, tmp) for s in sources]
             start = time.perf_counter()
             if n_proc == 1:
                 results = [_timed_build(j) for j in tqdm(jobs, desc="bench 1 process", unit="asm")]

@@ -35,7 +35,7 @@ from .io import schema
 from .io.importers import AssemblyInputError, import_folder
 from .io.splits import assign_splits
 from .io.validate import validate_assembly
-from .planning import CategoryConfig, PlannerConfig, categorize, plan_assembly
+from .planning import PlannerConfig, TrajectoryConfig, plan_assembly
 
 
 @dataclass
@@ -44,7 +44,6 @@ class DatasetConfig:
     families: list[str] = field(default_factory=list)
     imports: list[dict] = field(default_factory=list)
     n_points: int = 1000
-    trajectory_steps: int = 12
     splits: dict = field(default_factory=lambda: {"train": 0.8, "val": 0.1, "test": 0.1})
     max_overlap: float = 0.01
     workers: int = 2
@@ -105,7 +104,7 @@ def _reject(assembly_id: str, reason: str, part_id: str | None = None, path: str
     return {"stage": "dataset", "assembly_id": assembly_id, "part_id": part_id, "path": path, "reason": reason}
 
 
-def build_one(source: Source, cfg: DatasetConfig, planner: PlannerConfig, categories: CategoryConfig, out_dir: Path) -> dict:
+def build_one(source: Source, cfg: DatasetConfig, planner: PlannerConfig, trajectory: TrajectoryConfig, out_dir: Path) -> dict:
     """Build, check and plan one assembly; returns its rows for every table."""
     aid = source.assembly_id
     try:
@@ -117,12 +116,13 @@ def build_one(source: Source, cfg: DatasetConfig, planner: PlannerConfig, catego
         return {"rejects": [_reject(aid, reason, part_id, source.path) for part_id, reason in problems]}
 
     start = time.perf_counter()
-    result = plan_assembly(assembly.meshes, planner)
+    result = plan_assembly(assembly.meshes, planner, n_poses=trajectory.n_poses)
     plan_time = time.perf_counter() - start
     if not result.success:
         return {"rejects": [_reject(aid, f"planner: {result.reason}", path=source.path)], "plan_time_s": plan_time}
 
-    T = cfg.trajectory_steps
+    T = trajectory.n_poses
+    categories = result.categories(trajectory.categories)
     mesh_dir = out_dir / "meshes" / aid
     mesh_dir.mkdir(parents=True, exist_ok=True)
     canon = [to_canonical(p.mesh) for p in assembly.parts]
@@ -153,8 +153,7 @@ def build_one(source: Source, cfg: DatasetConfig, planner: PlannerConfig, catego
         for k, pose in enumerate(poses):
             trajectories.append({"assembly_id": aid, "step": step, "k": k, "part_id": part.part_id,
                                  **dict(zip(schema.POSE_COLUMNS, pose))})
-        category = "stationary" if step == 0 else categorize(displacements, extents[index], categories)
-        steps.append({"assembly_id": aid, "step": step, "part_id": part.part_id, "category": category,
+        steps.append({"assembly_id": aid, "step": step, "part_id": part.part_id, "category": categories[index],
                       "text": None, "diagram_path": None, "segmentation_path": None, "flag": None})
 
     row = {"assembly_id": aid, "source": assembly.source, "family": assembly.family, "n_parts": len(assembly.parts),
@@ -164,23 +163,23 @@ def build_one(source: Source, cfg: DatasetConfig, planner: PlannerConfig, catego
 
 
 def _cached_build(args) -> dict:
-    source, cfg, planner, categories, out_dir = args
+    source, cfg, planner, trajectory, out_dir = args
     cache = out_dir / "cache" / f"{source.assembly_id}.pkl"
     if cache.exists():
         return pickle.loads(cache.read_bytes())
-    rows = build_one(source, cfg, planner, categories, out_dir)
+    rows = build_one(source, cfg, planner, trajectory, out_dir)
     tmp = cache.with_suffix(".tmp")
     tmp.write_bytes(pickle.dumps(rows))
     tmp.replace(cache)  # atomic: a crash leaves either nothing or a whole result
     return rows
 
 
-def build_dataset(cfg: DatasetConfig, planner: PlannerConfig, categories: CategoryConfig, seed: int, out_dir: str | Path) -> dict:
+def build_dataset(cfg: DatasetConfig, planner: PlannerConfig, trajectory: TrajectoryConfig, seed: int, out_dir: str | Path) -> dict:
     """Build every assembly of the config into `out_dir`; returns counts."""
     out_dir = Path(out_dir)
     (out_dir / "cache").mkdir(parents=True, exist_ok=True)
     sources = list_sources(cfg, seed)
-    jobs = [(s, cfg, planner, categories, out_dir) for s in sources]
+    jobs = [(s, cfg, planner, trajectory, out_dir) for s in sources]
     if cfg.workers > 1 and len(jobs) > 1:
         with get_context("spawn").Pool(cfg.workers) as pool:
             results = list(tqdm(pool.imap(_cached_build, jobs), total=len(jobs), desc="assemblies", unit="asm"))

@@ -43,11 +43,6 @@ properties:
         minimum: 16
         default: 1000
         description: Surface points sampled per part (area-weighted, canonical frame).
-      trajectory_steps:
-        type: integer
-        minimum: 2
-        default: 12
-        description: Poses per part trajectory (the paper's T).
       splits:
         type: object
         default: {train: 0.8, val: 0.1, test: 0.1}

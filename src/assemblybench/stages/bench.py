@@ -21,14 +21,14 @@ def register(subparsers) -> None:
 def run_dataset(args) -> int:
     from ..benchmarks import bench_dataset
     from ..dataset import DatasetConfig
-    from ..planning import CategoryConfig, PlannerConfig
+    from ..planning import PlannerConfig, TrajectoryConfig
     from ..report.tables import write_tables
 
     config = load_config(args.config)
     cfg = dataclass_from(DatasetConfig, {k: v for k, v in config.get("dataset", {}).items() if k != "generator"})
-    planner = dataclass_from(PlannerConfig, config.get("planner"))
-    categories = dataclass_from(CategoryConfig, config.get("trajectory"))
-    table = bench_dataset(cfg, planner, categories, int(config.get("seed", 0)), args.n, args.workers)
+    planner = PlannerConfig.from_dict(config.get("planner"))
+    trajectory = TrajectoryConfig.from_dict(config.get("trajectory"))
+    table = bench_dataset(cfg, planner, trajectory, int(config.get("seed", 0)), args.n, args.workers)
     log.info("\n%s", table.to_string(index=False))
     write_tables(table, args.out, csv=str(args.out).rsplit(".", 1)[0] + ".csv", title="Dataset build speed")
     return 0

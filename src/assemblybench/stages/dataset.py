@@ -27,15 +27,15 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     from ..dataset import DatasetConfig, build_dataset
-    from ..planning import CategoryConfig, PlannerConfig
+    from ..planning import PlannerConfig, TrajectoryConfig
 
     config = load_config(args.config)
     cfg = dataclass_from(DatasetConfig, {k: v for k, v in config.get("dataset", {}).items() if k != "generator"})
-    planner = dataclass_from(PlannerConfig, config.get("planner"))
-    categories = dataclass_from(CategoryConfig, config.get("trajectory"))
+    planner = PlannerConfig.from_dict(config.get("planner"))
+    trajectory = TrajectoryConfig.from_dict(config.get("trajectory"))
     if args.workers:
         cfg.workers = args.workers
-    counts = build_dataset(cfg, planner, categories, int(config.get("seed", 0)), args.out)
+    counts = build_dataset(cfg, planner, trajectory, int(config.get("seed", 0)), args.out)
     log.info("dataset: %s", json.dumps(counts))
     return 0
 
