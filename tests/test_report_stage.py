@@ -139,3 +139,26 @@ def test_report_rules_build_the_page_with_snakemake(tmp_path):
     for stem in TABLES:
         assert (tmp_path / "logs" / "default" / "report" / "tables.log").exists()
         assert (results / "tables" / f"{stem}.tex").exists()
+
+
+def test_page_has_every_table_and_figure(tmp_path):
+    """write_report_page on hand-written table CSVs and tiny PNGs: every section, embedded images, relative links."""
+    from PIL import Image
+
+    from assemblybench.report.build import write_report_page
+
+    tables, figs, manuals = tmp_path / "tables", tmp_path / "figures", tmp_path / "manuals"
+    for d in (tables, figs, manuals / "pages"):
+        d.mkdir(parents=True)
+    for i, stem in enumerate(TABLES):
+        pd.DataFrame({"Model": [f"model {i} & co"], "PA (%)": [f"{i}.00 (79.69)"]}).to_csv(tables / f"{stem}.csv", index=False)
+    for stem in FIGURES:
+        Image.new("RGB", (4, 4), "red").save(figs / f"{stem}.png")
+    for aid in ("b", "a", "c"):
+        (manuals / "pages" / f"{aid}.html").write_text(aid)
+    page = write_report_page(tables, figs, tmp_path / "report" / "index.html", manuals, preferred_manuals=["c"], n_manuals=2)
+    html = page.read_text()
+    assert html.count("<table") == len(TABLES) and html.count("data:image/png;base64,") == len(FIGURES)
+    assert "model 0 &amp; co" in html and f"{len(TABLES) - 1}.00 (79.69)" in html
+    links = [line for line in html.splitlines() if "../manuals/pages/" in line][0]
+    assert links.index("pages/c.html") < links.index("pages/a.html") and "pages/b.html" not in links  # preferred first, then by id, 2 only

@@ -219,7 +219,7 @@ def simulator_table(gt_sim: pd.DataFrame | None, exceptions: pd.DataFrame | None
     if exceptions is not None and len(exceptions):
         for reason_kind, n in exceptions.reason.map(_reason_kind).value_counts().sort_index().items():
             rows.append({"Check": "ground truth in simulator", "Statistic": f"  failing: {reason_kind}", "Ours": f"{n}", "Paper": ""})
-    rows += _metric_value_rows(friction, "friction ablation (Newton default mu, kf)", sources.get("friction", "friction table"))
+    rows += _metric_value_rows(friction, "friction ablation (paper mu = kf = 0 vs Newton defaults)", sources.get("friction", "friction table"))
     rows += _metric_value_rows(postprocess, "physics post-processing of final poses", sources.get("postprocess", "post-processing table"), paper.POSTPROCESS)
     return pd.DataFrame(rows)
 
