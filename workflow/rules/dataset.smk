@@ -27,7 +27,7 @@ rule dataset_stats:
     benchmark:
         f"{BENCH}/dataset_stats.tsv"
     params:
-        code=code_digest("report"),
+        code=code_digest("report/dataset_stats", "report/tables"),
         dataset=DATASET,
     shell:
         "assemblybench dataset-stats --dataset {params.dataset} --table {output.table} --csv {output.csv} "
