@@ -85,3 +85,41 @@ report:
   qualitative_max_steps: 6
   manual_links: 5
   split: test
+
+features:
+  image_encoder:
+    kind: mobilenet_v2  # the paper uses DINOv3: kind: dino, path: <local checkpoint folder>
+    path: null
+    size: 224
+    batch_size: 64
+  text_encoder:
+    kind: minilm        # the paper uses Qwen3-Embedding: kind: qwen3, path: <local checkpoint folder>
+    path: null
+    batch_size: 128
+  mask_steps: 2
+
+model:
+  dim: 768              # Manual-PA's width
+  heads: 8
+  order_layers: 2
+  part_layers: 6
+  time_layers: 2
+  dropout: 0.0
+  pointnet_channels: [64, 64, 64, 128, 1024]
+
+train:
+  epochs: 1000
+  order_epochs: 1000
+  batch_size: 64
+  lr: 4.0e-5
+  weight_decay: 1.0e-4
+  betas: [0.9, 0.999]
+  lr_step_epochs: 0
+  lr_gamma: 0.9
+  grad_clip: 20.0
+  tau: 0.07
+  manualpa_tau: 0.75
+  sinkhorn_rounds: 3
+  n_points: 1000
+  loss_points: 256
+  device: auto
