@@ -38,8 +38,7 @@ class FeaturesConfig:
     image_encoder: ImageEncoderConfig = field(default_factory=ImageEncoderConfig)
     text_encoder: TextEncoderConfig = field(default_factory=TextEncoderConfig)
     mask_steps: int = 2  # most diagrams hidden per assembly in the masked token set
-    n_points: int = 256  # points per part fed to PointNet (subsampled from the dataset's)
-    seed: int = 0
+    seed: int = 0  # the workflow's seed (chooses the masked steps)
 
     @classmethod
     def from_dict(cls, d: dict | None, seed: int = 0) -> "FeaturesConfig":

@@ -48,8 +48,9 @@ class InstructionEncoder(nn.Module):
         K = image.shape[2]
         parts = []
         if self.use_image:
-            img = self.image_proj(image.float())
-            img = torch.where(visible[..., None, None], img, self.mask_token.expand_as(img))
+            B, N = visible.shape
+            img = self.mask_token.expand(B, N, K, -1).clone()
+            img[visible] = self.image_proj(image[visible].float())  # project only the shown diagrams
             parts.append(img)
         if self.use_text:
             parts.append(self.text_proj(text.float())[:, :, None].expand(-1, -1, K, -1))
