@@ -137,3 +137,18 @@ def test_difference_image_and_step_zero_convention():
     assert d[2, 2] == 200 and d.sum() == 200
     with pytest.raises(ValueError):
         difference_image(first, np.zeros((3, 3), np.uint8))
+
+
+def test_gpu_line_pass_matches_numpy_reference(renderer):
+    from assemblybench.manuals.bench import bench_scene
+    from assemblybench.manuals.render import line_mask
+
+    meshes = bench_scene()
+    framing = frame_camera(isometric_cameras()[2], np.vstack([m.vertices for m in meshes]))
+    renderer.set_meshes(meshes)
+    g = renderer.gbuffer(framing, 448)
+    reference = line_mask(g, renderer.style.crease_deg, renderer.style.depth_tol * 2 * framing.half)
+    lines, part = renderer.lines(framing, 448)
+    assert (part == g.part).all()
+    assert reference.sum() > 1000
+    assert np.count_nonzero(lines != reference) <= 0.002 * reference.sum()

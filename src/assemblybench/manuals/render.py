@@ -57,6 +57,53 @@ void main() {
 MAX_PARTS = 2047  # part index + 1 is stored exactly in a half float
 
 
+# Second pass: the same line tests as `line_mask`, one fragment per G-buffer texel.
+QUAD_VERTEX_SHADER = """
+#version 330
+void main() {
+    vec2 corner = vec2(float((gl_VertexID << 1) & 2), float(gl_VertexID & 2));
+    gl_Position = vec4(corner * 2.0 - 1.0, 0.0, 1.0);
+}
+"""
+
+LINE_FRAGMENT_SHADER = """
+#version 330
+uniform sampler2D gbuffer;
+uniform sampler2D depth;
+uniform float cos_crease;
+uniform float depth_tol;
+uniform float pixel_size;
+uniform float near;
+uniform float span;
+out vec2 out_line;  // (1 * edge to the right + 2 * edge below, part index + 1)
+
+// texel b is a's neighbour; d = (dx, dy) world offset from a to b in the picture
+bool edge(ivec2 a, ivec2 b, vec2 d) {
+    vec4 ga = texelFetch(gbuffer, a, 0);
+    vec4 gb = texelFetch(gbuffer, b, 0);
+    if (ga.w != gb.w) return true;
+    if (ga.w < 0.5) return false;
+    if (dot(ga.xyz, gb.xyz) < cos_crease) return true;
+    float za = near + texelFetch(depth, a, 0).r * span;
+    float zb = near + texelFetch(depth, b, 0).r * span;
+    float sa = -(ga.x * d.x + ga.y * d.y) / min(ga.z, -0.05);
+    float sb = -(gb.x * d.x + gb.y * d.y) / min(gb.z, -0.05);
+    return abs(zb - za - sa) > depth_tol && abs(za - zb + sb) > depth_tol;
+}
+
+void main() {
+    ivec2 p = ivec2(gl_FragCoord.xy);
+    ivec2 n = textureSize(gbuffer, 0);
+    // only the pairs (p, right neighbour) and (p, neighbour below); the caller marks
+    // both pixels of each. GL rows go up: the picture's "one row down" is y - 1
+    float code = 0.0;
+    if (p.x + 1 < n.x && edge(p, p + ivec2(1, 0), vec2(pixel_size, 0.0))) code += 1.0;
+    if (p.y > 0 && edge(p, p - ivec2(0, 1), vec2(0.0, -pixel_size))) code += 2.0;
+    out_line = vec2(code, texelFetch(gbuffer, p, 0).w);
+}
+"""
+
+
 @dataclass
 class GBuffer:
     """Per-pixel render result, row 0 at the top of the picture."""
@@ -105,8 +152,13 @@ class LineArtRenderer:
                 f"{exc}. Install the system packages libegl1 libegl-mesa0 libgl1-mesa-dri."
             ) from exc
         self.program = self.ctx.program(vertex_shader=VERTEX_SHADER, fragment_shader=FRAGMENT_SHADER)
+        self.line_program = self.ctx.program(vertex_shader=QUAD_VERTEX_SHADER, fragment_shader=LINE_FRAGMENT_SHADER)
+        self.line_program["gbuffer"].value = 0
+        self.line_program["depth"].value = 1
+        self._quad = self.ctx.vertex_array(self.line_program, [])
         self._vaos: list = []
         self._fbos: dict[int, tuple] = {}
+        self._line_fbos: dict[int, tuple] = {}
 
     def release(self) -> None:
         for vao, vbo in self._vaos:
@@ -117,6 +169,10 @@ class LineArtRenderer:
             fbo.release()
             color.release()
             depth.release()
+        for fbo, tex in self._line_fbos.values():
+            fbo.release()
+            tex.release()
+        self._quad.release()
         self.ctx.release()
 
     def __enter__(self):
@@ -149,6 +205,7 @@ class LineArtRenderer:
             # half floats: normals need no more, and part index + 1 is exact up to 2048
             color = self.ctx.texture((size, size), 4, dtype="f2")
             depth = self.ctx.depth_texture((size, size))
+            depth.compare_func = ""  # read as plain values in the line pass
             fbo = self.ctx.framebuffer(color_attachments=[color], depth_attachment=depth)
             self._fbos[size] = (fbo, color, depth)
         return self._fbos[size]
@@ -206,16 +263,44 @@ class LineArtRenderer:
         taken exactly (no averaging) from the supersampled part buffer.
         """
         s = self.style.supersample
-        g = self.gbuffer(framing, size * s, visible)
-        lines = line_mask(g, self.style.crease_deg, self.style.depth_tol * 2 * framing.half)
+        lines, part = self.lines(framing, size * s, visible)
         # a boundary marks the pixels on both sides (2 px); one more makes sure every
         # line covers at least one whole output pixel, whatever its alignment
         grow = max(0, int(round(self.style.line_width * s + 1)) - 2)
         lines = _grow(lines, grow)
         ink = lines.reshape(size, s, size, s).sum(axis=(1, 3), dtype=np.uint16)
         image = (255 - (ink * 255 + (s * s) // 2) // (s * s)).astype(np.uint8)
-        segmentation = g.part[s // 2 :: s, s // 2 :: s]
+        segmentation = part[s // 2 :: s, s // 2 :: s]
         return image, segmentation
+
+    def lines(self, framing: Framing, size: int, visible: list[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(line mask, part index map) at `size`, the line tests of `line_mask` run
+        on the GPU (or Mesa's rasteriser) over the G-buffer, which never leaves it."""
+        import moderngl
+
+        color, depth_tex = self._render(framing, size, visible)
+        if size not in self._line_fbos:
+            tex = self.ctx.texture((size, size), 2, dtype="f2")
+            self._line_fbos[size] = (self.ctx.framebuffer(color_attachments=[tex]), tex)
+        fbo, tex = self._line_fbos[size]
+        fbo.use()
+        self.ctx.disable(moderngl.DEPTH_TEST)
+        color.use(location=0)
+        depth_tex.use(location=1)
+        prog = self.line_program
+        prog["cos_crease"].value = float(np.cos(np.radians(self.style.crease_deg)))
+        prog["depth_tol"].value = float(self.style.depth_tol * 2 * framing.half)
+        prog["pixel_size"].value = float(framing.pixel_size(size))
+        prog["near"].value = float(framing.near)
+        prog["span"].value = float(framing.far - framing.near)
+        self._quad.render(moderngl.TRIANGLES, vertices=3)
+        out = np.frombuffer(tex.read(), dtype=np.float16).reshape(size, size, 2)[::-1]
+        code = out[..., 0].astype(np.uint8)
+        right, below = (code & 1).astype(bool), (code & 2).astype(bool)
+        lines = right | below
+        lines[:, 1:] |= right[:, :-1]
+        lines[1:, :] |= below[:-1, :]
+        return lines, out[..., 1].astype(np.int32) - 1
 
 
 def line_mask(g: GBuffer, crease_deg: float, depth_tol: float) -> np.ndarray:
