@@ -1,21 +1,23 @@
 # Frozen per-step features (difference-image patch tokens, text embeddings), cached once.
 
+
 rule features_encode:
     input:
-        assemblies=f"results/{config['name']}/dataset/assemblies.parquet",
-        steps=f"results/{config['name']}/manuals/steps.parquet",
+        DATASET_TABLES,
+        steps=f"{RESULTS}/manuals/steps.parquet",
     output:
-        index=f"results/{config['name']}/features/index.parquet",
-    params:
-        dataset=f"results/{config['name']}/dataset",
-        manuals=f"results/{config['name']}/manuals",
-        out=f"results/{config['name']}/features",
-        config=lambda wildcards: workflow.configfiles[-1],
+        index=f"{RESULTS}/features/index.parquet",
     log:
-        f"results/{config['name']}/logs/features.log",
+        f"{LOGS}/features_encode.log",
     benchmark:
-        f"results/{config['name']}/benchmarks/features.tsv"
+        f"{BENCH}/features_encode.tsv"
+    params:
+        config=stage_config("features", "train"),
+        code=code_digest("features"),
+        dataset=DATASET,
+        manuals=f"{RESULTS}/manuals",
+        out=f"{RESULTS}/features",
     threads: 2
     shell:
         "assemblybench features --dataset {params.dataset} --manuals {params.manuals} --out {params.out} "
-        "--config {params.config} --threads {threads} --log {log} 2>> {log}"
+        "--config {params.config:q} --threads {threads} --log {log}"

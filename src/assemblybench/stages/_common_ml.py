@@ -1,5 +1,5 @@
-"""Helpers shared by the features, train and predict entry points: the config
-file, the log file and the thread count."""
+"""Helpers shared by the features, train and predict entry points: the config,
+the log file and the thread count."""
 
 from __future__ import annotations
 
@@ -7,18 +7,13 @@ import logging
 from pathlib import Path
 
 import torch
-import yaml
+
+from ..config import load_config
 
 
-def read_config(path: str | Path) -> dict:
-    path = Path(path)
-    if not path.exists():
-        raise FileNotFoundError(f"{path}: config file not found")
-    with open(path) as fh:
-        config = yaml.safe_load(fh) or {}
-    if not isinstance(config, dict):
-        raise ValueError(f"{path}: expected a mapping at the top level")
-    return config
+def read_config(value: str) -> dict:
+    """The config as rules pass it (JSON of its sections) or a YAML file."""
+    return load_config(value)
 
 
 def setup_logging(log_file: str | Path | None) -> None:
@@ -35,6 +30,6 @@ def set_threads(threads: int | None) -> None:
 
 
 def add_common(parser) -> None:
-    parser.add_argument("--config", required=True, help="workflow config YAML")
+    parser.add_argument("--config", required=True, help="config YAML file, or its sections as JSON")
     parser.add_argument("--log", default=None, help="append the log here")
     parser.add_argument("--threads", type=int, default=None, help="torch CPU threads")
