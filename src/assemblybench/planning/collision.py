@@ -33,12 +33,13 @@ included, which ATA approximates with "neither bounding box contains the other".
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import fcl
 import numpy as np
 import trimesh
 import warp as wp
+from scipy.spatial import cKDTree
 
 from ..geometry.frames import canonical_frame
 
@@ -47,12 +48,13 @@ from ..geometry.frames import canonical_frame
 def _signed_distance_kernel(
     mesh: wp.uint64,
     points: wp.array(dtype=wp.vec3),
-    max_dist: float,
+    max_dists: wp.array(dtype=float),
     use_winding: int,
     out: wp.array(dtype=float),
 ):
     i = wp.tid()
     p = points[i]
+    max_dist = max_dists[i]
     if use_winding == 1:
         q = wp.mesh_query_point_sign_winding_number(mesh, p, max_dist, 2.0, 0.5)
     else:
@@ -62,6 +64,16 @@ def _signed_distance_kernel(
         out[i] = q.sign * wp.length(p - c)
     else:
         out[i] = max_dist  # farther than max_dist from the surface: counts as clear
+
+
+@wp.kernel
+def _parity_sign_kernel(mesh: wp.uint64, points: wp.array(dtype=wp.vec3), max_dist: float, out: wp.array(dtype=float)):
+    i = wp.tid()
+    q = wp.mesh_query_point_sign_parity(mesh, points[i], max_dist, 5, 0.1)
+    if q.result:
+        out[i] = q.sign
+    else:
+        out[i] = 1.0
 
 
 @dataclass
@@ -83,9 +95,14 @@ class PartGeometry:
     hull: fcl.Convex
     wp_mesh: wp.Mesh
     use_winding: bool
+    cluster_centres: np.ndarray  # (c, 3) a sample per cluster (farthest-point sampling)
+    cluster_radius: np.ndarray  # (c,) farthest member from its centre
+    cluster_start: np.ndarray  # (c + 1,) samples are sorted by cluster: members of k are [start[k], start[k+1])
+    leads: dict = field(default_factory=dict)  # cache of detected helix leads per axis (see motions.helix_lead)
 
     @classmethod
-    def build(cls, mesh: trimesh.Trimesh, spacing: float, min_samples: int, max_samples: int, seed: int) -> "PartGeometry":
+    def build(cls, mesh: trimesh.Trimesh, spacing: float, min_samples: int, max_samples: int, seed: int,
+              n_clusters: int = 256) -> "PartGeometry":
         frame = canonical_frame(mesh)
         centre, axes = frame[:3, 3], frame[:3, :3]
         # all vertices (corners and edges matter) unless there are very many, then an even share
@@ -96,12 +113,14 @@ class PartGeometry:
         n = int(np.clip(mesh.area / spacing**2, min_samples, max_samples - len(vertices)))
         surface, _ = trimesh.sample.sample_surface(mesh, n, seed=seed)
         samples = np.vstack([vertices, surface])
+        samples, centres_c, radius_c, start_c = _clusters(samples, n_clusters)
         local = (samples - centre) @ axes
         hull_mesh = mesh.convex_hull
         hull_faces = np.hstack([np.full((len(hull_mesh.faces), 1), 3), hull_mesh.faces]).ravel()
         wp_mesh = wp.Mesh(
             points=wp.array(np.asarray(mesh.vertices, np.float32), dtype=wp.vec3, device="cpu"),
             indices=wp.array(np.asarray(mesh.faces, np.int32).ravel(), dtype=wp.int32, device="cpu"),
+            support_winding_number=not mesh.is_watertight,
         )
         return cls(
             vertices=np.asarray(mesh.vertices),
@@ -119,26 +138,127 @@ class PartGeometry:
             hull=fcl.Convex(np.asarray(hull_mesh.vertices, float), len(hull_mesh.faces), hull_faces),
             wp_mesh=wp_mesh,
             use_winding=not mesh.is_watertight,
+            cluster_centres=centres_c,
+            cluster_radius=radius_c,
+            cluster_start=start_c,
         )
 
-    def signed_distance(self, points: np.ndarray, max_dist: float) -> np.ndarray:
-        """Signed distance (negative inside) of (n, 3) points; max_dist where farther than max_dist."""
-        if len(points) == 0:
+    def signed_distance(self, points: np.ndarray, max_dist) -> np.ndarray:
+        """Signed distance (negative inside) of (n, 3) points; max_dist where farther than max_dist.
+
+        `max_dist` is a scalar or one value per point; a small one keeps the BVH query cheap.
+        """
+        n = len(points)
+        if n == 0:
             return np.zeros(0)
         pts = wp.array(np.ascontiguousarray(points, dtype=np.float32), dtype=wp.vec3, device="cpu")
-        out = wp.empty(len(points), dtype=float, device="cpu")
-        wp.launch(
-            _signed_distance_kernel,
-            dim=len(points),
-            inputs=[self.wp_mesh.id, pts, float(max_dist), int(self.use_winding), out],
-            device="cpu",
-        )
+        md = np.broadcast_to(np.asarray(max_dist, np.float32), (n,))
+        dists = wp.array(np.ascontiguousarray(md), dtype=float, device="cpu")
+        out = wp.empty(n, dtype=float, device="cpu")
+        wp.launch(_signed_distance_kernel, dim=n, inputs=[self.wp_mesh.id, pts, dists, int(self.use_winding), out],
+                  device="cpu")
         return out.numpy().astype(float)
+
+
+    def confirm_inside(self, points: np.ndarray, max_dist: float) -> np.ndarray:
+        """(n,) bool: inside by ray parity (5 rays), a second opinion for points the fast query put inside.
+
+        The pseudo-normal sign skips nearly degenerate triangles (slivers left by boolean
+        operations), which can put a point just outside a sharp edge "inside".
+        """
+        if len(points) == 0:
+            return np.zeros(0, bool)
+        pts = wp.array(np.ascontiguousarray(points, dtype=np.float32), dtype=wp.vec3, device="cpu")
+        out = wp.empty(len(points), dtype=float, device="cpu")
+        wp.launch(_parity_sign_kernel, dim=len(points), inputs=[self.wp_mesh.id, pts, float(max_dist), out], device="cpu")
+        return out.numpy() < 0
+
+
+def _clusters(samples: np.ndarray, n_clusters: int):
+    """Group samples around farthest-point-sampled centres; samples come back sorted by cluster."""
+    n = len(samples)
+    c = min(n_clusters, n)
+    chosen = np.zeros(c, int)
+    dist = np.linalg.norm(samples - samples[0], axis=1)
+    for k in range(1, c):
+        chosen[k] = int(np.argmax(dist))
+        dist = np.minimum(dist, np.linalg.norm(samples - samples[chosen[k]], axis=1))
+    centres = samples[chosen]
+    _, label = cKDTree(centres).query(samples)
+    order = np.argsort(label, kind="stable")
+    samples, label = samples[order], label[order]
+    radius = np.zeros(c)
+    np.maximum.at(radius, label, np.linalg.norm(samples - centres[label], axis=1))
+    start = np.searchsorted(label, np.arange(c + 1))
+    return samples, centres, radius, start
 
 
 def _apply(D: np.ndarray, points: np.ndarray) -> np.ndarray:
     """(S, 4, 4) displacements applied to (n, 3) points -> (S, n, 3)."""
-    return np.einsum("sij,nj->sni", D[:, :3, :3], points) + D[:, None, :3, 3]
+    return np.matmul(points[None], np.swapaxes(D[:, :3, :3], 1, 2)) + D[:, None, :3, 3]
+
+
+def _apply_rows(D: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Same as `_apply` as one matrix product, laid out (S, 3, n) for fast per-axis tests."""
+    S = len(D)
+    x = (D[:, :3, :3].reshape(3 * S, 3) @ points.T).reshape(S, 3, len(points))
+    return x + D[:, :3, 3, None]
+
+
+def _rows_in_box(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(S, 3, n) points -> (S, n) inside the box [lo, hi]."""
+    m = (x[:, 0] >= lo[0]) & (x[:, 0] <= hi[0])
+    m &= (x[:, 1] >= lo[1]) & (x[:, 1] <= hi[1])
+    m &= (x[:, 2] >= lo[2]) & (x[:, 2] <= hi[2])
+    return m
+
+
+def _penetrating(src: PartGeometry, dst: PartGeometry, T: np.ndarray, tol: float, reach: float) -> np.ndarray:
+    """(k,) bool: some sample of `src`, mapped by T[k] into `dst`'s frame, lies deeper than tol in `dst`.
+
+    Two levels: a cluster whose centre has sdf - radius >= -tol cannot hold a
+    penetrating sample (the sdf is 1-Lipschitz), so only the members of the
+    other clusters are transformed and queried.
+    """
+    k = len(T)
+    hit = np.zeros(k, bool)
+    rad = src.cluster_radius
+    C = _apply(T, src.cluster_centres)  # (k, c, 3)
+    pad = (rad + reach)[None, :, None]
+    inside = np.all((C >= dst.lo - pad) & (C <= dst.hi + pad), axis=2)
+    si, ci = np.nonzero(inside)
+    if len(si) == 0:
+        return hit
+    d = dst.signed_distance(C[si, ci], rad[ci] + reach)
+    near = d - rad[ci] < -tol
+    si, ci = si[near], ci[near]
+    if len(si) == 0:
+        return hit
+    lo, hi = src.cluster_start[ci], src.cluster_start[ci + 1]
+    counts = hi - lo
+    members = np.repeat(lo - np.cumsum(counts) + counts, counts) + np.arange(counts.sum())
+    step_of = np.repeat(si, counts)
+    p = src.samples[members]
+    R, t = T[step_of, :3, :3], T[step_of, :3, 3]
+    y = np.einsum("nij,nj->ni", R, p) + t
+    keep = np.all((y >= dst.lo - reach) & (y <= dst.hi + reach), axis=1)
+    if keep.any():
+        y, step_of = y[keep], step_of[keep]
+        d = dst.signed_distance(y, reach)
+        deep = d < -tol
+        if deep.any():
+            inside = dst.confirm_inside(y[deep], reach)
+            hit[np.unique(step_of[deep][inside])] = True
+    return hit
+
+
+def _invert(D: np.ndarray) -> np.ndarray:
+    """Inverse of rigid (S, 4, 4) displacements."""
+    out = np.tile(np.eye(4), (len(D), 1, 1))
+    Rt = np.swapaxes(D[:, :3, :3], 1, 2)
+    out[:, :3, :3] = Rt
+    out[:, :3, 3] = -np.einsum("sij,sj->si", Rt, D[:, :3, 3])
+    return out
 
 
 def _inside_box(x: np.ndarray, lo: np.ndarray, hi: np.ndarray, pad: float) -> np.ndarray:
@@ -170,8 +290,16 @@ class CollisionWorld:
         y = _apply(np.linalg.inv(D)[None], b.samples)[0]
         m = _inside_box(y, a.lo, a.hi, max_dist)
         d2 = a.signed_distance(y[m], max_dist)
-        d = np.concatenate([d1, d2, [max_dist]])
-        return float(max(-d.min(), 0.0))
+        y_near = y[m]
+        x_near = x[_inside_box(x, b.lo, b.hi, max_dist)]
+        pen = 0.0
+        for d, pts, part in ((d1, x_near, b), (d2, y_near, a)):
+            neg = d < 0
+            if neg.any():
+                inside = part.confirm_inside(pts[neg], max_dist)
+                if inside.any():
+                    pen = max(pen, float(-d[neg][inside].min()))
+        return pen
 
     def tolerance(self, i: int, j: int) -> float:
         key = (min(i, j), max(i, j))
@@ -185,36 +313,26 @@ class CollisionWorld:
 
         `step` bounds how far any point moved since the previous checked pose.
         """
-        S = len(D)
-        out = np.zeros(S, bool)
+        out = np.zeros(len(D), bool)
         a = self.parts[i]
-        x = _apply(D, a.samples)  # (S, n, 3)
-        box_lo, box_hi = x.min(axis=(0, 1)), x.max(axis=(0, 1))
+        hull = _apply(D, a.hull_vertices)  # exact bounding box of the moving part per pose
+        mlo, mhi = hull.min(axis=1), hull.max(axis=1)
         Dinv = None
         for j in fixed:
             b = self.parts[j]
             tol = self.tolerance(i, j)
             reach = tol + 1.5 * step
-            if np.any(box_lo > b.hi + reach) or np.any(box_hi < b.lo - reach):
+            near = np.all(mlo <= b.hi + reach, axis=1) & np.all(mhi >= b.lo - reach, axis=1) & ~out
+            steps = np.nonzero(near)[0]
+            if len(steps) == 0:
                 continue
-            # moving samples against the fixed part
-            m = _inside_box(x, b.lo, b.hi, reach) & ~out[:, None]
-            if m.any():
-                s_idx = np.nonzero(m)[0]
-                d = b.signed_distance(x[m], reach)
-                out[np.unique(s_idx[d < -tol])] = True
-            # fixed samples against the moving part
-            near = _inside_box(b.samples, box_lo, box_hi, reach)
-            if not near.any():
+            out[steps[_penetrating(a, b, D[steps], tol, reach)]] = True  # moving samples in the fixed part
+            steps = steps[~out[steps]]
+            if len(steps) == 0:
                 continue
             if Dinv is None:
-                Dinv = np.linalg.inv(D)
-            y = _apply(Dinv, b.samples[near])
-            m = _inside_box(y, a.lo, a.hi, reach) & ~out[:, None]
-            if m.any():
-                s_idx = np.nonzero(m)[0]
-                d = a.signed_distance(y[m], reach)
-                out[np.unique(s_idx[d < -tol])] = True
+                Dinv = _invert(D)
+            out[steps[_penetrating(b, a, Dinv[steps], tol, reach)]] = True  # fixed samples in the moving part
         return out
 
     # --- freeness ---------------------------------------------------------------
@@ -236,11 +354,10 @@ class CollisionWorld:
         request = fcl.CollisionRequest()
         out = np.zeros(len(D), bool)
         hv = _apply(D, a.hull_vertices)
-        for s in range(len(D)):
-            lo, hi = hv[s].min(axis=0), hv[s].max(axis=0)
-            if np.any(lo > bounds[1]) or np.any(hi < bounds[0]):
-                out[s] = True
-                continue
+        lo, hi = hv.min(axis=1), hv.max(axis=1)
+        apart = np.any(lo > bounds[1], axis=1) | np.any(hi < bounds[0], axis=1)
+        out[apart] = True
+        for s in np.nonzero(~apart)[0]:
             moving = fcl.CollisionObject(a.hull, fcl_transform(D[s]))
             out[s] = fcl.collide(moving, fixed_obj, request) == 0
         return out

@@ -18,9 +18,9 @@ class PlannerConfig:
     contact_margin_rel: float = 1e-3  # tolerance above the initial penetration (ATA: 0.01 of 10 units)
     sample_spacing_rel: float = 0.01  # surface sample spacing for the point/SDF checks
     min_samples: int = 300  # per part, on top of its vertices
-    max_samples: int = 3000
+    max_samples: int = 2000
     # motion stepping
-    step_rel: float = 0.008  # largest displacement of any point per step (coarse)
+    step_rel: float = 0.01  # largest displacement of any point per step (coarse)
     step_thickness_frac: float = 0.5  # ... and at most this fraction of the thinnest part
     min_step_rel: float = 0.002
     max_travel_rel: float = 2.0  # a segment stops after this travel (translation, screw)

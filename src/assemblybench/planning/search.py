@@ -4,7 +4,7 @@ A segment pushes the part along one action (see `motions`) from a state D0
 until it is free, blocked, or has gone `max_travel_rel` x L (or
 `max_rotation_deg`). It steps coarse-to-fine: poses are checked in chunks of
 2, 4, 8, ... steps (each step moves no point farther than the step length h,
-see `SearchContext.step`), so a blocked push costs one small batch and a long
+see `SearchContext.steps`), so a blocked push costs one small batch and a long
 free push few large ones; the first blocked step is refined by bisection to
 `contact_margin_rel` x L / 2. Once free, the segment goes on by the exit margin
 max(exit_margin_part_rel x part length, exit_margin_rel x L), so that the
@@ -38,7 +38,7 @@ from .motions import Action, action_list, motion_poses, rate
 class SearchContext:
     world: CollisionWorld
     config: PlannerConfig
-    step: float  # coarse displacement step h (same units as the meshes)
+    steps: list[float]  # coarse displacement step h per moving part (same units as the meshes)
     fine: float  # bisection resolution
     expansions: int = 0  # over the whole assembly
     deadline: float = float("inf")  # time.monotonic() beyond which the assembly gives up
@@ -70,8 +70,9 @@ def _centre_travel(poses: list[np.ndarray], centre: np.ndarray) -> float:
 def run_segment(ctx: SearchContext, i: int, fixed: list[int], D0: np.ndarray, action: Action) -> Segment:
     world, cfg = ctx.world, ctx.config
     part = world.parts[i]
+    step = ctx.steps[i]
     v = rate(action, part)
-    h = ctx.step / v
+    h = step / v
     if action.kind == "rotate":
         s_max = np.deg2rad(cfg.max_rotation_deg)
     else:
@@ -82,7 +83,7 @@ def run_segment(ctx: SearchContext, i: int, fixed: list[int], D0: np.ndarray, ac
     while k < n_total:
         ks = np.arange(k + 1, min(k + chunk, n_total) + 1)
         D = motion_poses(action, D0, part.centre, np.minimum(ks * h, s_max))
-        blocked = world.blocked(i, fixed, D, ctx.step)
+        blocked = world.blocked(i, fixed, D, step)
         first_blocked = int(np.argmax(blocked)) if blocked.any() else len(ks)
         free = world.free(i, fixed, D[:first_blocked])
         if free.any():
@@ -98,7 +99,7 @@ def run_segment(ctx: SearchContext, i: int, fixed: list[int], D0: np.ndarray, ac
             hi = ks[first_blocked] * h
             while (hi - lo) * v > ctx.fine:
                 mid = 0.5 * (lo + hi)
-                if world.blocked(i, fixed, motion_poses(action, D0, part.centre, [mid]), ctx.step)[0]:
+                if world.blocked(i, fixed, motion_poses(action, D0, part.centre, [mid]), step)[0]:
                     hi = mid
                 else:
                     lo = mid
@@ -115,10 +116,10 @@ def _exit_margin(ctx, i, fixed, D0, action, s_free, v) -> list[np.ndarray]:
     """Poses beyond the freeing point along the same motion, up to the exit margin (stops if blocked)."""
     cfg, part = ctx.config, ctx.world.parts[i]
     margin = max(cfg.exit_margin_part_rel * part.length, cfg.exit_margin_rel * ctx.world.size)
-    n = max(int(np.ceil(margin / ctx.step)), 1)
+    n = max(int(np.ceil(margin / ctx.steps[i])), 1)
     s = s_free + np.arange(1, n + 1) * (margin / n) / v
     D = motion_poses(action, D0, part.centre, s)
-    blocked = ctx.world.blocked(i, fixed, D, ctx.step)
+    blocked = ctx.world.blocked(i, fixed, D, ctx.steps[i])
     keep = int(np.argmax(blocked)) if blocked.any() else n
     return list(D[:keep])
 
@@ -139,7 +140,7 @@ def find_path(ctx: SearchContext, i: int, fixed: list[int], depth: int) -> PathR
     away = part.centre - np.mean([world.parts[j].centre for j in fixed], axis=0)
     away = away / (np.linalg.norm(away) + 1e-12)
     actions = action_list(part, away, world.size, cfg.axis_merge_deg,
-                          cfg.screw_pitch_diameter_ratio, cfg.screw_pitches_rel)
+                          cfg.screw_pitch_diameter_ratio, cfg.screw_pitches_rel, straight_only=depth == 1)
     expansions = 0
     t_end = min(time.monotonic() + cfg.path_time_limit_s, ctx.deadline)
 
@@ -158,7 +159,10 @@ def find_path(ctx: SearchContext, i: int, fixed: list[int], depth: int) -> PathR
     queue = deque([(start, [start], 0, 0.0, [])])
     while queue:
         D0, path, d, engaged, kinds = queue.popleft()
+        last_level = d + 1 == depth
         for action in actions:
+            if last_level and d > 0 and action.kind != "translate":
+                continue  # a last segment that does not free the part is wasted; turns rarely do
             if expansions >= cfg.max_expansions_per_path:
                 ctx.expansions += expansions
                 return PathResult(False, np.array([start]), expansions,

@@ -5,10 +5,14 @@ and the assembly moved so its bounding-box centre is the origin (float32 BVH
 queries stay precise); the results are moved back. L = longest side of the
 assembled bounding box; the coarse step is
 
-    h = clip(min(step_rel L, step_thickness_frac t_min), min_step_rel L, step_rel L)
+    h = clip(min(step_rel L, step_thickness_frac max(t, t_min)), min_step_rel L, step_rel L)
 
-with t_min the thinnest part (smallest extent along its principal axes), so a
-point cannot jump over a thin wall between two checked poses.
+per moving part, with t its thickness (smallest extent along its principal axes)
+replaced by max(t, t_min), t_min the thinnest part: a point cannot jump through
+a wall between two checked poses unless both parts are thinner than 2h, and
+then h is small enough (a point of the moving part that skips a thin fixed wall
+is caught the other way round: the wall's samples end up inside the thick
+moving part).
 
 Sequence (ATA's progressive queue): every part starts with depth limit 1 and
 the queue is sorted by volume, smallest first (ties by index), so the largest
@@ -109,10 +113,10 @@ def plan_assembly(meshes: list[trimesh.Trimesh], config: PlannerConfig | None = 
     parts = [PartGeometry.build(m, spacing, cfg.min_samples, cfg.max_samples, seed=k) for k, m in enumerate(centred)]
     margin = cfg.contact_margin_rel * size
     t_min = min(p.thickness for p in parts)
-    step = float(np.clip(min(cfg.step_rel * size, cfg.step_thickness_frac * t_min),
-                         cfg.min_step_rel * size, cfg.step_rel * size))
-    world = CollisionWorld(parts, size, margin, probe_depth=max(0.05 * size, 4 * step))
-    ctx = SearchContext(world, cfg, step=step, fine=0.5 * margin, deadline=t0 + cfg.assembly_time_limit_s)
+    steps = [float(np.clip(min(cfg.step_rel * size, cfg.step_thickness_frac * max(p.thickness, t_min)),
+                           cfg.min_step_rel * size, cfg.step_rel * size)) for p in parts]
+    world = CollisionWorld(parts, size, margin, probe_depth=max(0.05 * size, 4 * max(steps)))
+    ctx = SearchContext(world, cfg, steps=steps, fine=0.5 * margin, deadline=t0 + cfg.assembly_time_limit_s)
 
     n = len(parts)
     remaining = list(range(n))
