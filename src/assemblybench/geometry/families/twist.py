@@ -104,8 +104,8 @@ def thread_geometry(rng: np.random.Generator, c: float) -> dict:
     """Thread of r(phi) = r_mean + lobe cos(lobes phi) advancing `lead` per turn (a `lobes`-start thread)."""
     r_mean = uniform_mm(rng, 6, 18)
     length = uniform_mm(rng, 8, 20)  # engaged length
-    # a coarse lead keeps the twist of the engaged length under ~240 degrees (mesh size)
-    lead = max(float(rng.uniform(2.0, 4.0)) * r_mean, 1.5 * length)
+    # a coarse lead keeps the twist of the engaged length under ~180 degrees (mesh size)
+    lead = max(float(rng.uniform(2.0, 4.0)) * r_mean, 2.0 * length)
     return dict(r_mean=r_mean, lobe=min(uniform_mm(rng, 0.8, 1.6), 0.15 * r_mean), lobes=int(rng.choice([2, 3, 4])),
                 lead=lead, length=length)
 
@@ -115,7 +115,7 @@ def threaded(rng: np.random.Generator):
     c = clearance(rng)
     g = thread_geometry(rng, c)
     r, a, lobes, lead = g["r_mean"], g["lobe"], g["lobes"], g["lead"]
-    male = lobed_section(r, a, lobes, segments=12 * lobes)
+    male = lobed_section(r, a, lobes, segments=10 * lobes)
     female = male.offset(c, JoinType.Miter, 2.0)  # a smooth curve: miter keeps its vertex count
     parts = PartList()
     if rng.random() < 0.5:
