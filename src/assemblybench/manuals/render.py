@@ -2,8 +2,9 @@
 
 One OpenGL pass (moderngl, EGL backend, works on Mesa's software rasteriser)
 draws every visible part with flat face normals and writes, per pixel, the
-view-space normal, the part index and the depth. Lines are then found on that
-G-buffer, so hidden lines are removed for free:
+view-space normal, the part index and the depth. A second pass (a full-screen
+fragment shader) finds the lines on that G-buffer, so hidden lines are removed
+for free; `line_mask` is the same test in numpy, kept as the reference:
 
 * part boundaries: the part index changes between neighbours (this includes the
   outer silhouette against the background);
