@@ -41,3 +41,26 @@ def test_a_part_at_the_centre_moves_up():
     poses = np.array([[1.0, 0, 0, 0, 0, 0, 0], [1.0, 0, 0, 0, 0, 0, 0]])
     traj = heuristic_trajectories(poses, [CUBE, CUBE], n_times=2)
     assert traj[1, 0, 4:] == pytest.approx([0, 0, math.sqrt(3) / 2])
+
+
+def test_heuristic_on_a_real_assembly():
+    """The IKEA desk (already assembled): every part but the base starts farther from the centre and ends in place."""
+    from pathlib import Path
+
+    import trimesh
+
+    root = Path(__file__).resolve().parents[2] / "shared" / "real_assemblies" / "ikea_desk_alex"
+    if not root.exists():
+        pytest.skip(f"{root} not present (real assemblies live beside the repository)")
+    meshes = [trimesh.load(p, force="mesh") for p in sorted(root.glob("*.obj"))]
+    points = [np.asarray(trimesh.sample.sample_surface(m, 200, seed=i)[0]) for i, m in enumerate(meshes)]
+    poses = np.tile([1.0, 0, 0, 0, 0, 0, 0], (len(meshes), 1))  # points already in the assembled world frame
+    traj = heuristic_trajectories(poses, points, n_times=12)
+    centre = np.concatenate(points).mean(0)
+    assert np.allclose(traj[:, -1], poses) and np.allclose(traj[0], poses[0])
+    for i in range(1, len(meshes)):
+        start = points[i] + traj[i, 0, 4:]
+        assert np.linalg.norm(start.mean(0) - centre) > np.linalg.norm(points[i].mean(0) - centre)
+        step = np.linalg.norm(np.diff(traj[i, :, 4:], axis=0), axis=1)
+        assert np.allclose(step, step[0])  # linear spacing
+        assert np.linalg.norm(traj[i, 0, 4:]) == pytest.approx(0.5 * np.linalg.norm(np.ptp(points[i], axis=0)))
