@@ -26,7 +26,7 @@ class PlannerConfig:
     max_travel_rel: float = 2.0  # a segment stops after this travel (translation, screw)
     max_rotation_deg: float = 90.0  # a rotation segment stops after this angle
     screw_pitches_rel: list[float] = field(default_factory=list)  # extra pitches, relative to L
-    screw_pitch_diameter_ratio: float = 0.15  # estimated pitch = ratio x diameter (ISO coarse ~0.15)
+    screw_pitch_diameter_ratio: float = 0.0  # > 0: also try pitch = ratio x diameter (ISO coarse ~0.15) when no helix is detected
     axis_merge_deg: float = 5.0  # principal axes this close to a world axis are the same action
     revisit_rel: float = 0.01  # states closer than this (translation + radius x angle) are not expanded
     exit_margin_part_rel: float = 0.1  # keep moving this far beyond the freeing point ...

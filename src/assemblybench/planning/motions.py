@@ -11,10 +11,11 @@ assembled pose) and applies a one-parameter world-frame motion M(s):
 so D(s) = M(s) D0, with c the part's centre at D0 (D0 applied to the assembled
 centre of mass). Axes u are the 3 world axes and the part's 3 principal axes
 (which turn with the part), both signs; a principal axis within
-`axis_merge_deg` of a world axis is dropped as a duplicate. The estimated
-screw pitch is `screw_pitch_diameter_ratio` x the part's diameter about the
-axis (2 x the median distance of its samples from the axis; ISO coarse threads
-have pitch ~0.15 x diameter), plus any `screw_pitches_rel` x L.
+`axis_merge_deg` of a world axis is dropped as a duplicate. Screw pitches: the
+lead of a helix the part carries about that axis (`helix_lead`, found from the
+geometry), else, if configured, `screw_pitch_diameter_ratio` x the part's
+diameter about the axis (ISO coarse threads: ~0.15) and `screw_pitches_rel` x L,
+both handednesses.
 
 `rate` is the largest speed of any point of the part per unit s (1 for a
 translation, r for a rotation, sqrt(1 + (2 pi r / p)^2) for a screw, r the
@@ -178,7 +179,8 @@ def action_list(part: PartGeometry, away: np.ndarray, size: float, merge_deg: fl
             if lead is not None:
                 screws.append(Action("screw", u, body, lead))  # the same helix, both ways along it
                 continue
-            for p in [estimated_pitch(part, a, pitch_ratio)] + [q * size for q in pitches_rel]:
+            fallback = [estimated_pitch(part, a, pitch_ratio)] if pitch_ratio > 0 else []
+            for p in fallback + [q * size for q in pitches_rel]:
                 if p > 0:
                     screws.extend(Action("screw", u, body, hand * p) for hand in (1.0, -1.0))
     return trans + rots + screws

@@ -14,9 +14,12 @@ The search is breadth-first (as ATA's): the root is the assembled pose, every
 segment that ends blocked or at its limit queues its end pose for further
 segments, up to `depth` segments per path, and a state within `revisit_rel` x L
 (translation of the centre + radius x rotation angle) of an earlier one is not
-expanded, which rules out back-and-forth. The first path found wins; actions
-are tried in `motions.action_list` order, so straight exits away from the
-other parts are preferred. One segment simulated = one expansion; the limits
+expanded, which rules out back-and-forth. Within one level, the states whose
+segment moved farthest are expanded first (a turn that lines a lug up with its
+slot before a wiggle within the clearance). On the last level only
+translations are tried (a last segment must free the part; turns do not).
+The first path found wins; actions are tried in `motions.action_list` order,
+so straight exits away from the other parts are preferred. One segment simulated = one expansion; the limits
 are counted in expansions, so results are deterministic; the time limit is a
 safety net only.
 """
@@ -24,7 +27,6 @@ safety net only.
 from __future__ import annotations
 
 import time
-from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -132,6 +134,17 @@ def _state_distance(A: np.ndarray, B: np.ndarray, centre: np.ndarray, radius: fl
     return float(np.linalg.norm(ca - cb) + radius * angle)
 
 
+def _budget_exhausted(ctx: SearchContext, expansions: int, depth: int, t_end: float) -> str:
+    cfg = ctx.config
+    if expansions >= cfg.max_expansions_per_path:
+        return f"path search exhausted {cfg.max_expansions_per_path} expansions at depth {depth}"
+    if ctx.expansions + expansions >= cfg.max_expansions:
+        return f"assembly exhausted {cfg.max_expansions} expansions"
+    if time.monotonic() > t_end:
+        return "time limit"
+    return ""
+
+
 def find_path(ctx: SearchContext, i: int, fixed: list[int], depth: int) -> PathResult:
     """Breadth-first search for a disassembly path of part i with at most `depth` segments."""
     world, cfg = ctx.world, ctx.config
@@ -156,37 +169,36 @@ def find_path(ctx: SearchContext, i: int, fixed: list[int], depth: int) -> PathR
 
     revisit = cfg.revisit_rel * world.size
     visited = [start]
-    queue = deque([(start, [start], 0, 0.0, [])])
-    while queue:
-        D0, path, d, engaged, kinds = queue.popleft()
+    level = [(start, [start], 0.0, [])]
+    for d in range(depth):
         last_level = d + 1 == depth
-        for action in actions:
-            if last_level and d > 0 and action.kind != "translate":
-                continue  # a last segment that does not free the part is wasted; turns rarely do
-            if expansions >= cfg.max_expansions_per_path:
-                ctx.expansions += expansions
-                return PathResult(False, np.array([start]), expansions,
-                                  reason=f"path search exhausted {cfg.max_expansions_per_path} expansions at depth {depth}")
-            if ctx.expansions + expansions >= cfg.max_expansions:
-                ctx.expansions += expansions
-                return PathResult(False, np.array([start]), expansions,
-                                  reason=f"assembly exhausted {cfg.max_expansions} expansions")
-            if time.monotonic() > t_end:
-                ctx.expansions += expansions
-                return PathResult(False, np.array([start]), expansions, reason="time limit")
-            seg = run_segment(ctx, i, fixed, D0, action)
-            expansions += 1
-            if seg.status == "free":
-                ctx.expansions += expansions
-                return PathResult(True, np.array(path + seg.poses), expansions, engaged + seg.engaged,
-                                  segments=kinds + [action.kind])
-            if d + 1 >= depth or not seg.poses:
-                continue
-            end = seg.poses[-1]
-            if min(_state_distance(end, V, part.centre, part.radius) for V in visited) < revisit:
-                continue
-            visited.append(end)
-            queue.append((end, path + seg.poses, d + 1, engaged + seg.engaged, kinds + [action.kind]))
+        children = []
+        for D0, path, engaged, kinds in level:
+            for action in actions:
+                if last_level and d > 0 and action.kind != "translate":
+                    continue  # a last segment that does not free the part is wasted; turns rarely do
+                failure = _budget_exhausted(ctx, expansions, depth, t_end)
+                if failure:
+                    ctx.expansions += expansions
+                    return PathResult(False, np.array([start]), expansions, reason=failure)
+                seg = run_segment(ctx, i, fixed, D0, action)
+                expansions += 1
+                if seg.status == "free":
+                    ctx.expansions += expansions
+                    return PathResult(True, np.array(path + seg.poses), expansions, engaged + seg.engaged,
+                                      segments=kinds + [action.kind])
+                if last_level or not seg.poses:
+                    continue
+                end = seg.poses[-1]
+                if min(_state_distance(end, V, part.centre, part.radius) for V in visited) < revisit:
+                    continue
+                visited.append(end)
+                children.append((seg.travel, len(children), (end, path + seg.poses, engaged + seg.engaged,
+                                                             kinds + [action.kind])))
+        # most progress first: the states that moved farthest are expanded first (ties: action order)
+        level = [c[2] for c in sorted(children, key=lambda c: (-c[0], c[1]))]
+        if not level:
+            break
     ctx.expansions += expansions
     return PathResult(False, np.array([start]), expansions,
                       reason=f"no path with {depth} segment(s): every motion is blocked")
