@@ -1,0 +1,93 @@
+"""The planner on real CAD assemblies (shared/real_assemblies): AutoMate plugs,
+the ASAP beam, the IKEA Alex desk, loaded directly with trimesh."""
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+from scipy.spatial.transform import Rotation
+
+from assemblybench.planning import CATEGORIES, PlannerConfig, plan_assembly
+
+REAL = Path(__file__).resolve().parents[2] / "shared" / "real_assemblies"
+pytestmark = pytest.mark.skipif(not REAL.is_dir(), reason=f"real assemblies not found at {REAL} (shared/ beside the repo)")
+
+
+def load_folder(name: str) -> tuple[list[str], list[trimesh.Trimesh]]:
+    folder = REAL / name
+    if (folder / "config.json").exists():  # ASAP: part-local meshes + final_state [x, y, z, rx, ry, rz]
+        config = json.loads((folder / "config.json").read_text())
+        meshes = []
+        for pid, state in config.items():
+            mesh = trimesh.load(folder / f"{pid}.obj", force="mesh")
+            M = np.eye(4)
+            M[:3, :3] = Rotation.from_euler("xyz", state["final_state"][3:]).as_matrix()
+            M[:3, 3] = state["final_state"][:3]
+            mesh.apply_transform(M)
+            meshes.append(mesh)
+        return list(config), meshes
+    files = sorted(folder.glob("*.obj"))
+    return [f.stem for f in files], [trimesh.load(f, force="mesh") for f in files]
+
+
+@pytest.mark.parametrize("name", ["automate_00004", "automate_00007"])
+def test_automate_plug_comes_out_along_z_after_the_lift_distance(name):
+    ids, meshes = load_folder(name)
+    lift = json.loads((REAL / "automate_disassembly_dist.json").read_text())[name.replace("automate", "asset")]
+    res = plan_assembly(meshes, PlannerConfig())
+    assert res.success, res.reason
+    plug, socket = ids.index("asset_plug"), ids.index("asset_socket")
+    assert res.order == [socket, plug]
+    assert res.segments[plug] == ["translate"]
+    start = res.paths[plug][0]  # k = 0: free, above the socket
+    direction = start[:3, 3] / np.linalg.norm(start[:3, 3])
+    np.testing.assert_allclose(direction, [0, 0, 1], atol=1e-9)
+    np.testing.assert_allclose(start[:3, :3], np.eye(3), atol=1e-9)
+    # free after about the lift distance (travel until free, before the exit margin)
+    assert res.engaged_length[plug] == pytest.approx(lift, rel=0.2)
+    np.testing.assert_allclose(res.paths[plug][-1], np.eye(4), atol=1e-12)
+
+
+def _check_full_plan(res, n):
+    assert res.success, res.reason
+    assert sorted(res.order) == list(range(n))
+    for p in res.order[1:]:
+        path = res.paths[p]
+        assert path.shape == (12, 4, 4)
+        np.testing.assert_allclose(path[-1], np.eye(4), atol=1e-9)
+        assert np.linalg.norm(path[0][:3, 3]) > 0 or not np.allclose(path[0][:3, :3], np.eye(3))
+    cats = res.categories()
+    assert cats[res.order[0]] == "stationary"
+    assert set(cats.values()) <= set(CATEGORIES)
+
+
+def test_asap_beam_is_fully_planned():
+    ids, meshes = load_folder("asap_beam")
+    t0 = time.monotonic()
+    res = plan_assembly(meshes, PlannerConfig())
+    elapsed = time.monotonic() - t0
+    _check_full_plan(res, len(meshes))
+    print(f"asap_beam order {[ids[p] for p in res.order]} in {elapsed:.2f} s, {res.expansions} expansions")
+    assert elapsed < 60
+
+
+def test_ikea_desk_is_fully_planned():
+    ids, meshes = load_folder("ikea_desk_alex")
+    t0 = time.monotonic()
+    res = plan_assembly(meshes, PlannerConfig())
+    elapsed = time.monotonic() - t0
+    _check_full_plan(res, len(meshes))
+    print(f"ikea_desk_alex order {[ids[p] for p in res.order]} in {elapsed:.2f} s, {res.expansions} expansions")
+    assert elapsed < 60
+
+
+def test_plan_is_deterministic():
+    _, meshes = load_folder("automate_00007")
+    a = plan_assembly(meshes, PlannerConfig())
+    b = plan_assembly(meshes, PlannerConfig())
+    assert a.order == b.order and a.expansions == b.expansions
+    for p in a.paths:
+        np.testing.assert_array_equal(a.paths[p], b.paths[p])
