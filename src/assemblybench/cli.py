@@ -10,6 +10,13 @@ import sys
 # Each module registers its own subcommands; the order is the pipeline's.
 STAGE_MODULES = [
     "assemblybench.stages.dataset",
+    "assemblybench.stages.manuals",
+    "assemblybench.stages.features",
+    "assemblybench.stages.train",
+    "assemblybench.stages.predict",
+    "assemblybench.stages.simulate",
+    "assemblybench.stages.evaluate",
+    "assemblybench.stages.report",
     "assemblybench.stages.bench",
 ]
 
