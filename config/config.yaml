@@ -123,3 +123,32 @@ train:
   n_points: 64
   loss_points: 32
   device: auto
+
+planner:                # assembly-by-disassembly planner; lengths relative to the assembly size L
+  contact_margin_rel: 1.0e-3    # tolerance above each part pair's assembled-pose penetration
+  sample_spacing_rel: 0.01      # surface samples for the collision checks
+  min_samples: 300
+  max_samples: 2000
+  step_rel: 0.01                # coarse step: largest point displacement between checked poses
+  step_thickness_frac: 0.5
+  min_step_rel: 0.002
+  max_travel_rel: 2.0
+  max_rotation_deg: 90.0
+  screw_pitches_rel: []
+  screw_pitch_diameter_ratio: 0.0
+  axis_merge_deg: 5.0
+  revisit_rel: 0.01
+  exit_margin_part_rel: 0.1
+  exit_margin_rel: 0.02
+  max_depth: 3
+  max_expansions_per_path: 400
+  max_expansions: 6000
+  path_time_limit_s: 30.0       # safety nets; below them results are deterministic
+  assembly_time_limit_s: 300.0
+
+trajectory:
+  n_poses: 12                   # T
+  categories:
+    stationary_rel: 1.0e-4
+    rotation_deg: 30.0
+    insertion_part_rel: 0.5

@@ -123,3 +123,32 @@ train:
   n_points: 1000
   loss_points: 256
   device: auto
+
+planner:                # assembly-by-disassembly planner; lengths relative to the assembly size L
+  contact_margin_rel: 1.0e-3
+  sample_spacing_rel: 0.01
+  min_samples: 300
+  max_samples: 2000
+  step_rel: 0.01
+  step_thickness_frac: 0.5
+  min_step_rel: 0.002
+  max_travel_rel: 2.0
+  max_rotation_deg: 90.0
+  screw_pitches_rel: []
+  screw_pitch_diameter_ratio: 0.0
+  axis_merge_deg: 5.0
+  revisit_rel: 0.01
+  exit_margin_part_rel: 0.1
+  exit_margin_rel: 0.02
+  max_depth: 4
+  max_expansions_per_path: 800
+  max_expansions: 12000
+  path_time_limit_s: 120.0      # ATA: 120 s per path
+  assembly_time_limit_s: 1800.0
+
+trajectory:
+  n_poses: 12
+  categories:
+    stationary_rel: 1.0e-4
+    rotation_deg: 30.0
+    insertion_part_rel: 0.5

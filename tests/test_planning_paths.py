@@ -93,3 +93,17 @@ def test_trajectory_config_from_dict():
     assert cfg.n_poses == 12 and cfg.categories.rotation_deg == 45
     with pytest.raises(ValueError, match="unknown keys"):
         TrajectoryConfig.from_dict({"categories": {"rotation": 45}})
+
+
+def test_config_files_mirror_the_dataclasses():
+    import yaml
+    from pathlib import Path
+
+    from assemblybench.planning import PlannerConfig
+
+    root = Path(__file__).resolve().parents[1]
+    default = yaml.safe_load((root / "config" / "config.yaml").read_text())
+    assert PlannerConfig.from_dict(default["planner"]) == PlannerConfig()
+    assert TrajectoryConfig.from_dict(default["trajectory"]) == TrajectoryConfig()
+    paper = yaml.safe_load((root / "config" / "paper.yaml").read_text())
+    assert PlannerConfig.from_dict(paper["planner"]).max_depth >= PlannerConfig().max_depth

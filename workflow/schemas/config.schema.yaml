@@ -343,3 +343,47 @@ properties:
       n_points: {type: integer, minimum: 8, default: 64, description: "Points per part fed to PointNet (a seeded subset of the dataset's)."}
       loss_points: {type: integer, minimum: 4, default: 32, description: "Points per part in the chamfer losses (the first of the n_points subset)."}
       device: {type: string, default: auto, description: "auto (cuda if available, else cpu), cpu, cuda or cuda:<i>; also used by the features and predict stages."}
+
+  planner:
+    type: object
+    default: {}
+    description: Geometric assembly-by-disassembly planner (planning/). Lengths marked _rel are fractions of the assembly size L (longest side of the assembled bounding box).
+    additionalProperties: false
+    properties:
+      contact_margin_rel: {type: number, exclusiveMinimum: 0, default: 0.001, description: "Penetration tolerated above each part pair's penetration in the assembled pose (ATA: 0.01 of 10 units)."}
+      sample_spacing_rel: {type: number, exclusiveMinimum: 0, default: 0.01, description: "Spacing of the surface samples used by the signed-distance collision checks."}
+      min_samples: {type: integer, minimum: 1, default: 300, description: "Fewest surface samples per part (on top of its vertices)."}
+      max_samples: {type: integer, minimum: 2, default: 2000, description: "Most samples per part (vertices and surface samples together)."}
+      step_rel: {type: number, exclusiveMinimum: 0, default: 0.01, description: "Coarse step: the largest displacement of any point between two checked poses."}
+      step_thickness_frac: {type: number, exclusiveMinimum: 0, default: 0.5, description: "The step is also at most this fraction of max(part thickness, thinnest part), so no point jumps through a wall."}
+      min_step_rel: {type: number, exclusiveMinimum: 0, default: 0.002, description: "Smallest coarse step."}
+      max_travel_rel: {type: number, exclusiveMinimum: 0, default: 2.0, description: "A translation or screw segment stops after this travel."}
+      max_rotation_deg: {type: number, exclusiveMinimum: 0, default: 90.0, description: "A rotation segment stops after this angle."}
+      screw_pitches_rel: {type: array, items: {type: number, exclusiveMinimum: 0}, default: [], description: "Extra screw pitches to try (both handednesses), relative to L."}
+      screw_pitch_diameter_ratio: {type: number, minimum: 0, default: 0.0, description: "If > 0, also try pitch = ratio x the part's diameter about the axis when no helix is detected (ISO coarse ~0.15); detected helix leads are always tried."}
+      axis_merge_deg: {type: number, minimum: 0, default: 5.0, description: "A principal axis this close to a world axis is not a separate action."}
+      revisit_rel: {type: number, minimum: 0, default: 0.01, description: "States closer than this (centre translation + radius x angle) to an earlier state are not expanded (no back-and-forth)."}
+      exit_margin_part_rel: {type: number, minimum: 0, default: 0.1, description: "After the freeing point the part moves on this fraction of its own length ..."}
+      exit_margin_rel: {type: number, minimum: 0, default: 0.02, description: "... and at least this fraction of L, so the assembly path starts clearly apart."}
+      max_depth: {type: integer, minimum: 1, default: 3, description: "Most segments per path; the progressive queue raises a part's depth limit from 1 up to this."}
+      max_expansions_per_path: {type: integer, minimum: 1, default: 400, description: "Most segments simulated in one path search (deterministic budget)."}
+      max_expansions: {type: integer, minimum: 1, default: 6000, description: "Most segments simulated per assembly (deterministic budget)."}
+      path_time_limit_s: {type: number, exclusiveMinimum: 0, default: 30.0, description: "Wall-clock safety net per path search (ATA 120 s); results are deterministic unless it is hit."}
+      assembly_time_limit_s: {type: number, exclusiveMinimum: 0, default: 300.0, description: "Wall-clock safety net per assembly (ATA 3600 s)."}
+
+  trajectory:
+    type: object
+    default: {}
+    description: Planned trajectories as stored (resampling) and their motion categories.
+    additionalProperties: false
+    properties:
+      n_poses: {type: integer, minimum: 2, default: 12, description: "Poses per step T, evenly spaced by arc length (translation + radius x rotation); k = 0 free, k = T-1 assembled."}
+      categories:
+        type: object
+        default: {}
+        description: Thresholds of the step categories (planning/categories.py).
+        additionalProperties: false
+        properties:
+          stationary_rel: {type: number, minimum: 0, default: 0.0001, description: "Total motion below this x part length (and this many radians): stationary (the base)."}
+          rotation_deg: {type: number, minimum: 0, default: 30.0, description: "Total rotation at least this: rotational (or insert+rotate)."}
+          insertion_part_rel: {type: number, minimum: 0, default: 0.5, description: "Translation while still overlapping the assembled parts at least this x part length: insertion (or insert+rotate)."}
