@@ -1,6 +1,8 @@
 """Assembly by disassembly: the order of removal and every part's path.
 
-Preparation: each mesh is copied, duplicate vertices merged (texture seams),
+Preparation: each mesh is copied, duplicate vertices merged if that closes an
+open mesh (texture seams; a closed mesh is left alone, as merging near-coincident
+vertices can open it),
 and the assembly moved so its bounding-box centre is the origin (float32 BVH
 queries stay precise); the results are moved back. L = longest side of the
 assembled bounding box; the coarse step is
@@ -84,8 +86,12 @@ def _prepare(meshes: list[trimesh.Trimesh]) -> tuple[list[trimesh.Trimesh], np.n
         if not np.all(np.isfinite(m.vertices)):
             raise ValueError(f"plan_assembly: part {idx} has non-finite vertices; repair the mesh")
         c = trimesh.Trimesh(np.asarray(m.vertices, float), np.asarray(m.faces), process=False)
-        c.merge_vertices(merge_tex=True, merge_norm=True)
-        c.remove_unreferenced_vertices()
+        if not c.is_watertight:  # texture seams split vertices; merging may close the mesh
+            merged = c.copy()
+            merged.merge_vertices(merge_tex=True, merge_norm=True)
+            merged.remove_unreferenced_vertices()
+            if merged.is_watertight:
+                c = merged
         out.append(c)
     lo = np.min([m.bounds[0] for m in out], axis=0)
     hi = np.max([m.bounds[1] for m in out], axis=0)
