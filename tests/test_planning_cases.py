@@ -136,3 +136,21 @@ def test_config_rejects_unknown_keys():
     with pytest.raises(ValueError, match="unknown keys"):
         PlannerConfig.from_dict({"max_dept": 3})
     assert PlannerConfig.from_dict({"max_depth": 4}).max_depth == 4
+
+
+def test_plan_follows_the_assembly_when_it_is_moved_and_turned():
+    meshes = peg_in_blind_hole()
+    M = np.eye(4)
+    M[:3, :3] = Rotation.from_euler("xyz", [90, 0, 90], degrees=True).as_matrix()
+    M[:3, 3] = [1.0, -2.0, 0.5]
+    moved = [m.copy() for m in meshes]
+    for m in moved:
+        m.apply_transform(M)
+    a, b = plan_assembly(meshes, PlannerConfig()), plan_assembly(moved, PlannerConfig())
+    assert a.success and b.success and a.order == b.order
+    # D' = M D M^-1 maps the moved assembly the same way
+    np.testing.assert_allclose(b.paths[1][0], M @ a.paths[1][0] @ np.linalg.inv(M), atol=2e-4)
+    peg_tip = moved[1].vertices @ b.paths[1][0][:3, :3].T + b.paths[1][0][:3, 3]
+    manager = trimesh.collision.CollisionManager()
+    manager.add_object("block", moved[0])
+    assert not manager.in_collision_single(trimesh.Trimesh(peg_tip, moved[1].faces))

@@ -64,12 +64,24 @@ def _check_full_plan(res, n):
     assert set(cats.values()) <= set(CATEGORIES)
 
 
+def _check_starts_apart(res, meshes):
+    """At k = 0 every part is clear of the parts assembled before it (independent check: FCL on the meshes)."""
+    for step, p in enumerate(res.order[1:], start=1):
+        manager = trimesh.collision.CollisionManager()
+        for q in res.order[:step]:
+            manager.add_object(str(q), meshes[q])
+        moved = meshes[p].copy()
+        moved.apply_transform(res.paths[p][0])
+        assert not manager.in_collision_single(moved), f"part {p} starts inside the assembly at step {step}"
+
+
 def test_asap_beam_is_fully_planned():
     ids, meshes = load_folder("asap_beam")
     t0 = time.monotonic()
     res = plan_assembly(meshes, PlannerConfig())
     elapsed = time.monotonic() - t0
     _check_full_plan(res, len(meshes))
+    _check_starts_apart(res, meshes)
     print(f"asap_beam order {[ids[p] for p in res.order]} in {elapsed:.2f} s, {res.expansions} expansions")
     assert elapsed < 60
 
@@ -80,6 +92,7 @@ def test_ikea_desk_is_fully_planned():
     res = plan_assembly(meshes, PlannerConfig())
     elapsed = time.monotonic() - t0
     _check_full_plan(res, len(meshes))
+    _check_starts_apart(res, meshes)
     print(f"ikea_desk_alex order {[ids[p] for p in res.order]} in {elapsed:.2f} s, {res.expansions} expansions")
     assert elapsed < 60
 
