@@ -17,8 +17,9 @@ is caught the other way round: the wall's samples end up inside the thick
 moving part).
 
 Sequence (ATA's progressive queue): every part starts with depth limit 1 and
-the queue is sorted by volume, smallest first (ties by index), so the largest
-part tends to remain as the base. The head of the queue is tried with all
+the queue is sorted by volume, smallest first (ties by index), and sorted so
+again after every removal, so the largest part is tried only after all others
+failed and tends to remain as the base. The head of the queue is tried with all
 other remaining parts fixed; on success it is removed, on failure its depth is
 raised by 1 (up to `max_depth`) and it goes to the back. Done when one part
 remains (the base); failed when every remaining part has failed at
@@ -147,6 +148,8 @@ def plan_assembly(meshes: list[trimesh.Trimesh], config: PlannerConfig | None = 
             remaining.remove(p)
             raw[p], engaged[p], segments[p] = res.poses, res.engaged_length, res.segments
             failed_at_max.clear()
+            # smallest first again, so the largest part is tried only after all others failed
+            queue = deque(sorted(remaining, key=lambda q: (parts[q].volume, q)))
             bar.update(1)
             continue
         if res.reason in ("time limit",) or res.reason.startswith("assembly exhausted"):
