@@ -111,7 +111,7 @@ train:
   epochs: 20            # trajectory model (paper: 1000)
   order_epochs: 30
   batch_size: 16
-  lr: 1.0e-3            # paper: 4e-5 over 1000 epochs
+  lr: 5.0e-4            # paper: 4e-5 over 1000 epochs
   weight_decay: 1.0e-4
   betas: [0.9, 0.999]
   lr_step_epochs: 0

@@ -112,6 +112,26 @@ def _atomic_save(obj, path: Path) -> None:
     tmp.replace(path)
 
 
+@torch.no_grad()
+def recalibrate_batch_norm(model: torch.nn.Module, samples: list[Sample], batch_size: int, device) -> None:
+    """Set PointNet's batch-norm statistics to their exact average over `samples`
+    under the current weights ("precise BN"). The running averages kept during
+    training lag behind weights that change every step, and with few batches per
+    epoch they make eval-mode outputs far from train-mode ones."""
+    norms = [m for m in model.points.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
+    momenta = [m.momentum for m in norms]
+    for m in norms:
+        m.reset_running_stats()
+        m.momentum = None  # cumulative average over the batches below
+    model.points.train()
+    for i in range(0, len(samples), batch_size):
+        batch = collate(samples[i : i + batch_size], device)
+        model.points(batch["points"], batch["mask"])
+    for m, momentum in zip(norms, momenta):
+        m.momentum = momentum
+    model.eval()
+
+
 def _mean_losses(model, step, samples, batch_size, device) -> dict[str, float]:
     model.eval()
     sums: dict[str, float] = {}
@@ -180,6 +200,7 @@ def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainCon
             for k, v in terms.items():
                 sums[k] = sums.get(k, 0.0) + float(v.detach()) * len(chunk)
         losses = {k: v / len(train) for k, v in sums.items()}
+        recalibrate_batch_norm(model, train, train_cfg.batch_size, device)
         if val:
             losses.update({f"val_{k}": v for k, v in _mean_losses(model, step, val, train_cfg.batch_size, device).items()})
         rows += [{"variant": variant.name, "model": kind, "epoch": epoch, "component": k, "value": v} for k, v in losses.items()]

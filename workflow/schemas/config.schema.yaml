@@ -331,7 +331,7 @@ properties:
       epochs: {type: integer, minimum: 1, default: 20, description: "Epochs of each trajectory model (paper 1000)."}
       order_epochs: {type: integer, minimum: 1, default: 30, description: "Epochs of each order model."}
       batch_size: {type: integer, minimum: 1, default: 16, description: "Assemblies per batch (paper 64); variable part counts are padded and masked."}
-      lr: {type: number, exclusiveMinimum: 0, default: 0.001, description: "AdamW learning rate (paper 4e-5)."}
+      lr: {type: number, exclusiveMinimum: 0, default: 0.0005, description: "AdamW learning rate (paper 4e-5)."}
       weight_decay: {type: number, minimum: 0, default: 0.0001, description: "AdamW weight decay."}
       betas: {type: array, items: {type: number}, minItems: 2, maxItems: 2, default: [0.9, 0.999], description: "AdamW betas."}
       lr_step_epochs: {type: integer, minimum: 0, default: 0, description: "Multiply the learning rate by lr_gamma every this many epochs; 0 keeps it constant."}

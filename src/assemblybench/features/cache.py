@@ -78,21 +78,36 @@ def encode_assembly(steps: pd.DataFrame, manuals_dir: Path, image_encoder, text_
     visible = has_diagram.copy()
     visible_masked = visible & choose_masked_steps(n, cfg.mask_steps, _mask_rng(cfg.seed, str(steps.assembly_id.iloc[0])))
 
-    def tokens(vis: np.ndarray) -> torch.Tensor:
+    def tokens(vis: np.ndarray, reuse: tuple[np.ndarray, torch.Tensor] | None = None) -> tuple[np.ndarray, torch.Tensor]:
+        """Tokens of the difference images under visibility `vis`; steps whose
+        difference image equals one in `reuse` (diffs, tokens) are not re-encoded."""
         diff = difference_images(diagrams, vis)
+        todo = [j for j in range(n) if vis[j] and (reuse is None or not np.array_equal(diff[j], reuse[0][j]))]
+        out = torch.zeros(n, *reuse[1].shape[1:], dtype=torch.float16) if reuse is not None else None
+        if reuse is not None:
+            keep = torch.as_tensor([vis[j] and j not in todo for j in range(n)])
+            out[keep] = reuse[1][keep]
         bs = cfg.image_encoder.batch_size
-        out = torch.cat([image_encoder(diff[i : i + bs]) for i in range(0, n, bs)])
-        out[torch.as_tensor(~vis)] = 0.0  # hidden steps carry no image
-        return out.to(torch.float16)
+        for i in range(0, len(todo), bs):
+            idx = todo[i : i + bs]
+            enc = image_encoder(diff[idx]).to(torch.float16)
+            if out is None:
+                out = torch.zeros(n, *enc.shape[1:], dtype=torch.float16)
+            out[torch.as_tensor(idx)] = enc
+        if out is None:  # no diagram shown at all: the token shape from a blank image
+            out = torch.zeros(n, *image_encoder(np.zeros((1, size, size, 3), np.float32)).shape[1:], dtype=torch.float16)
+        return diff, out  # hidden steps stay zero: they carry no image
 
     has_text = steps.text.notna().to_numpy() & (steps.text.fillna("").str.strip() != "").to_numpy()
     texts = [t if ok else "" for t, ok in zip(steps.text, has_text)]
     text = text_encoder(texts).float()
     text[torch.as_tensor(~has_text)] = 0.0
+    plain = tokens(visible)
+    masked = tokens(visible_masked, reuse=plain) if cfg.mask_steps > 0 else plain
     return {
         "part_ids": list(steps.part_id),
-        "image": tokens(visible),
-        "image_masked": tokens(visible_masked) if cfg.mask_steps > 0 else tokens(visible),
+        "image": plain[1],
+        "image_masked": masked[1],
         "visible": torch.as_tensor(visible),
         "visible_masked": torch.as_tensor(visible_masked),
         "text": text,

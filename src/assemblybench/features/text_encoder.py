@@ -36,7 +36,7 @@ class MiniLMText:
     @torch.no_grad()
     def __call__(self, texts: list[str]) -> torch.Tensor:
         emb = self.model.encode(list(texts), convert_to_tensor=True, normalize_embeddings=True, show_progress_bar=False)
-        return emb.float().cpu()
+        return emb.float().cpu().clone()  # a normal tensor (encode runs in inference mode)
 
 
 class Qwen3Text:

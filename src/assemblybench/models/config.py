@@ -34,10 +34,10 @@ class ModelConfig:
 
 @dataclass
 class TrainConfig:
-    epochs: int = 40  # trajectory model
-    order_epochs: int = 40
+    epochs: int = 20  # trajectory model
+    order_epochs: int = 30
     batch_size: int = 16
-    lr: float = 4e-5
+    lr: float = 5e-4  # paper: 4e-5 (config/paper.yaml)
     weight_decay: float = 1e-4
     betas: list[float] = field(default_factory=lambda: [0.9, 0.999])
     lr_step_epochs: int = 0  # multiply lr by lr_gamma every this many epochs (0: constant)
@@ -46,8 +46,8 @@ class TrainConfig:
     tau: float = 0.07  # InfoNCE temperature
     manualpa_tau: float = 0.75  # ManualPA's Sinkhorn temperature
     sinkhorn_rounds: int = 3
-    n_points: int = 256  # points per part fed to PointNet
-    loss_points: int = 64  # points per part in the chamfer losses
+    n_points: int = 64  # points per part fed to PointNet
+    loss_points: int = 32  # points per part in the chamfer losses
     device: str = "auto"  # auto | cpu | cuda | cuda:<i>
     seed: int = 0
 
