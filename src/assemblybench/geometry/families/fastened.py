@@ -84,8 +84,13 @@ def dowel_blocks(rng: np.random.Generator):
     n_dowels = int(rng.choice([2, 2, 3, 4]))
     n_screws = int(rng.choice([0, 2, 2]))
     mx, my = 0.15 * sx + 2 * r, 0.2 * sy + 2 * r
-    dowel_xy = [(-sx / 2 + mx, -sy / 2 + my), (sx / 2 - mx, sy / 2 - my),
-                (sx / 2 - mx, -sy / 2 + my), (-sx / 2 + mx, sy / 2 - my)][:n_dowels]
+    corners = [(-sx / 2 + mx, -sy / 2 + my), (sx / 2 - mx, sy / 2 - my),
+               (sx / 2 - mx, -sy / 2 + my), (-sx / 2 + mx, sy / 2 - my)][:n_dowels]
+    # on a narrow block the corner holes run into each other: keep only those with a wall between
+    dowel_xy = []
+    for xy in corners:
+        if all(np.hypot(xy[0] - x, xy[1] - y) > 2 * (r + c) + 2 * MM for x, y in dowel_xy):
+            dowel_xy.append(xy)
     ds = float(rng.choice([4.0, 5.0, 6.0])) * MM
     screw_xy = [(0.0, -sy / 2 + 2 * ds), (0.0, sy / 2 - 2 * ds)][:n_screws]
     screw_depth = min(2.0 * ds, 0.6 * h1)
