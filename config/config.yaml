@@ -5,7 +5,10 @@ seed: 0
 
 dataset:
   n_assemblies: 60
-  families: []        # empty: every procedural family, equal weights
+  families: []        # empty: every procedural family
+  # share of each family (default 1); twist-and-pull families weigh more so that
+  # rotational parts reach the paper's share (5.84 %)
+  family_weights: {bayonet: 1.5, twist_tube: 1.5, threaded: 1.5}
   imports: []         # real assembly folders: [{path: ..., format: auto}]
   n_points: 1000
   splits: {train: 0.8, val: 0.1, test: 0.1}

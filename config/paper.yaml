@@ -6,6 +6,7 @@ seed: 0
 dataset:
   n_assemblies: 2789
   families: []
+  family_weights: {bayonet: 1.5, twist_tube: 1.5, threaded: 1.5}
   imports: []
   n_points: 1000
   splits: {train: 0.8, val: 0.1, test: 0.1}

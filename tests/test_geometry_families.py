@@ -106,6 +106,9 @@ def test_sample_assemblies_is_deterministic_and_balanced():
     assert {f for f, _ in sub} == {"hinge", "bayonet"}
     with pytest.raises(KeyError, match="unknown assembly families"):
         sample_assemblies(3, 0, families=["teapot"])
+    # weights give proportional shares: 2:1:1 of 40 is exactly 20, 10, 10
+    weighted = Counter(f for f, _ in sample_assemblies(40, 0, ["hinge", "bayonet", "threaded"], {"hinge": 2.0}))
+    assert weighted == {"hinge": 20, "bayonet": 10, "threaded": 10}
 
 
 def test_gear_teeth_mesh_without_interpenetration():

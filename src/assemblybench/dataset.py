@@ -42,6 +42,7 @@ from .planning import PlannerConfig, TrajectoryConfig, plan_assembly
 class DatasetConfig:
     n_assemblies: int = 60
     families: list[str] = field(default_factory=list)
+    family_weights: dict = field(default_factory=dict)
     imports: list[dict] = field(default_factory=list)
     n_points: int = 1000
     splits: dict = field(default_factory=lambda: {"train": 0.8, "val": 0.1, "test": 0.1})
@@ -74,12 +75,12 @@ def list_sources(cfg: DatasetConfig, seed: int) -> list[Source]:
     """Every assembly the config asks for, in a fixed order."""
     from .geometry.families import FAMILIES, sample_assemblies
 
-    unknown = sorted(set(cfg.families) - set(FAMILIES))
+    unknown = sorted((set(cfg.families) | set(cfg.family_weights)) - set(FAMILIES))
     if unknown:
         raise ValueError(f"config dataset.families: unknown families {unknown}; choose from {sorted(FAMILIES)}")
     sources = [
         Source(assembly_id=f"{family}_{i:05d}", seed=s, family=family)
-        for i, (family, s) in enumerate(sample_assemblies(cfg.n_assemblies, seed, cfg.families or None))
+        for i, (family, s) in enumerate(sample_assemblies(cfg.n_assemblies, seed, cfg.families or None, cfg.family_weights))
     ]
     for entry in cfg.imports:
         root = Path(entry["path"])

@@ -26,7 +26,12 @@ properties:
         type: array
         items: {type: string}
         default: []
-        description: Procedural families to draw from; empty means all, with equal weights.
+        description: Procedural families to draw from; empty means all.
+      family_weights:
+        type: object
+        additionalProperties: {type: number, minimum: 0}
+        default: {}
+        description: Relative share of each family (family name -> weight, default 1); shares are allocated proportionally, not drawn.
       imports:
         type: array
         default: []

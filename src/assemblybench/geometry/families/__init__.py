@@ -56,23 +56,26 @@ def sample_assemblies(n: int, seed: int, families: list[str] | None = None,
                       weights: dict[str, float] | None = None) -> list[tuple[str, int]]:
     """n (family, per-assembly seed) pairs, deterministic in `seed`.
 
-    Families are dealt round-robin in a seed-shuffled order when no weights are
-    given (equal shares, counts differ by at most one); with weights they are drawn
-    i.i.d. Per-assembly seeds are distinct 31-bit integers.
+    Each family gets a share of the n assemblies proportional to its weight
+    (default 1; largest remainders round), so even a small dataset has the
+    intended mix; the list is then shuffled with the seed. Per-assembly seeds
+    are distinct 31-bit integers.
     """
     names = list(FAMILIES) if not families else list(families)
-    unknown = [f for f in names if f not in FAMILIES]
+    unknown = [f for f in names + list(weights or {}) if f not in FAMILIES]
     if unknown:
         raise KeyError(f"unknown assembly families {unknown}; choose from {sorted(FAMILIES)}")
     rng = np.random.default_rng(seed)
-    if weights:
-        p = np.array([float(weights.get(f, 0.0)) for f in names])
-        if p.sum() <= 0:
-            raise ValueError("dataset.generator.family_weights gives every chosen family weight 0")
-        chosen = [names[i] for i in rng.choice(len(names), size=n, p=p / p.sum())]
-    else:
-        order = [names[i] for i in rng.permutation(len(names))]
-        chosen = [order[i % len(order)] for i in range(n)]
-        chosen = [chosen[i] for i in rng.permutation(n)]
+    p = np.array([float((weights or {}).get(f, 1.0)) for f in names])
+    if np.any(p < 0) or p.sum() <= 0:
+        raise ValueError("dataset.family_weights must be >= 0 and not all 0 for the chosen families")
+    exact = n * p / p.sum()
+    counts = np.floor(exact).astype(int)
+    remainder = exact - counts
+    order = rng.permutation(len(names))  # breaks ties between equal remainders by the seed
+    for i in sorted(order, key=lambda i: -remainder[i])[: n - counts.sum()]:
+        counts[i] += 1
+    chosen = [names[i] for i in range(len(names)) for _ in range(counts[i])]
+    chosen = [chosen[i] for i in rng.permutation(n)]
     seeds = rng.choice(2**31 - 1, size=n, replace=False)
     return [(f, int(s)) for f, s in zip(chosen, seeds)]
