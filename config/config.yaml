@@ -111,7 +111,7 @@ model:
   pointnet_channels: [64, 64, 64, 128, 256]   # paper: [64, 64, 64, 128, 1024]
 
 train:
-  epochs: 20            # trajectory model (paper: 1000)
+  epochs: 15            # trajectory model (paper: 1000)
   order_epochs: 30
   batch_size: 16
   lr: 5.0e-4            # paper: 4e-5 over 1000 epochs

@@ -129,3 +129,31 @@ def test_masked_diagrams_and_pose_only_models_train_and_predict(tmp_path, data):
     # heuristic path: the final pose reached at k = T-1, the stationary base never moves
     base = gt[(gt.assembly_id == "a00") & (gt.step == 0)]
     assert np.allclose(base[["tx", "ty", "tz"]].to_numpy(), base[["tx", "ty", "tz"]].to_numpy()[-1])
+
+
+def test_eval_mode_matches_train_mode_after_batch_norm_recalibration(data):
+    """Precise BN: eval-mode PointNet features equal train-mode ones on the same full batch."""
+    from assemblybench.models.data import collate
+    from assemblybench.train import build_model, model_spec, recalibrate_batch_norm
+
+    train, _ = data
+    torch.manual_seed(0)
+    model = build_model(model_spec("order", Variant("tiny"), MODEL, config(), train))
+    with torch.no_grad():  # move the weights so the initial running statistics are stale
+        for p in model.points.parameters():
+            p.add_(0.3 * torch.randn_like(p))
+    batch = collate(train)
+    model.train()
+    with torch.no_grad():
+        reference = model.points(batch["points"], batch["mask"])
+    model.eval()
+    with torch.no_grad():
+        stale = model.points(batch["points"], batch["mask"])
+    recalibrate_batch_norm(model, train, batch_size=len(train), device="cpu")
+    assert not model.training
+    with torch.no_grad():
+        evaluated = model.points(batch["points"], batch["mask"])
+    scale = reference.abs().mean()
+    # same statistics up to the unbiased (n-1) variance batch norm keeps, compounded over 5 layers
+    assert (evaluated - reference).abs().mean() < 0.02 * scale
+    assert (stale - reference).abs().mean() > 0.2 * scale

@@ -333,7 +333,7 @@ properties:
     description: Optimisation of the order and trajectory models (train stage) and the device of every learned stage.
     additionalProperties: false
     properties:
-      epochs: {type: integer, minimum: 1, default: 20, description: "Epochs of each trajectory model (paper 1000)."}
+      epochs: {type: integer, minimum: 1, default: 15, description: "Epochs of each trajectory model (paper 1000)."}
       order_epochs: {type: integer, minimum: 1, default: 30, description: "Epochs of each order model."}
       batch_size: {type: integer, minimum: 1, default: 16, description: "Assemblies per batch (paper 64); variable part counts are padded and masked."}
       lr: {type: number, exclusiveMinimum: 0, default: 0.0005, description: "AdamW learning rate (paper 4e-5)."}

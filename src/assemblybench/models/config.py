@@ -34,7 +34,7 @@ class ModelConfig:
 
 @dataclass
 class TrainConfig:
-    epochs: int = 20  # trajectory model
+    epochs: int = 15  # trajectory model
     order_epochs: int = 30
     batch_size: int = 16
     lr: float = 5e-4  # paper: 4e-5 (config/paper.yaml)
