@@ -84,7 +84,7 @@ def test_a_crashed_run_resumes_to_the_same_model(tmp_path, data, monkeypatch):
 
     def crashing(*args, **kw):
         calls["n"] += 1
-        if calls["n"] > 7:  # epoch 0 and 1 done (2 train batches + 1 val batch each), then a crash
+        if calls["n"] > 10:  # epochs 0 and 1 done (2 train + 2 batch-norm + 1 val batches each), then a crash
             raise KeyboardInterrupt
         return real_collate(*args, **kw)
 
