@@ -16,12 +16,14 @@ then h is small enough (a point of the moving part that skips a thin fixed wall
 is caught the other way round: the wall's samples end up inside the thick
 moving part).
 
-Sequence (ATA's progressive queue): every part starts with depth limit 1 and
-the queue is sorted by volume, smallest first (ties by index), and sorted so
-again after every removal, so the largest part is tried only after all others
-failed and tends to remain as the base. The head of the queue is tried with all
-other remaining parts fixed; on success it is removed, on failure its depth is
-raised by 1 (up to `max_depth`) and it goes to the back. Done when one part
+Sequence (ATA's progressive queue, restarted after each removal): every part
+starts with depth limit 1 and the queue is sorted by volume, smallest first
+(ties by index). The head of the queue is tried with all other remaining parts
+fixed; on failure its depth is raised by 1 (up to `max_depth`) and it goes to
+the back; on success it is removed and the queue starts over (depth 1 for all,
+smallest first), since a removal can free the others: deep searches are spent
+only when no part comes out with fewer segments, and the largest part is tried
+only after all others failed, so it tends to remain as the base. Done when one part
 remains (the base); failed when every remaining part has failed at
 `max_depth` since the last removal, or a budget ran out.
 
@@ -148,8 +150,11 @@ def plan_assembly(meshes: list[trimesh.Trimesh], config: PlannerConfig | None = 
             remaining.remove(p)
             raw[p], engaged[p], segments[p] = res.poses, res.engaged_length, res.segments
             failed_at_max.clear()
-            # smallest first again, so the largest part is tried only after all others failed
+            # a removal can free the others: start again from depth 1, smallest first, so that
+            # deeper searches are spent only when nothing comes out straight, and the largest
+            # part is tried only after all others failed
             queue = deque(sorted(remaining, key=lambda q: (parts[q].volume, q)))
+            depth = {q: 1 for q in remaining}
             bar.update(1)
             continue
         if res.reason in ("time limit",) or res.reason.startswith("assembly exhausted"):
