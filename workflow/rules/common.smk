@@ -1,9 +1,12 @@
 # Everything that is not a rule: config validation, paths, and small helpers.
 import json
+import os
 
-from snakemake.utils import validate
+import pandas as pd
+from snakemake.utils import Paramspace, validate
 
 from assemblybench.config import code_digest
+from assemblybench.models.config import load_variant
 
 validate(config, schema="../schemas/config.schema.yaml", set_default=True)
 
@@ -13,6 +16,44 @@ LOGS = f"logs/{NAME}"
 BENCH = f"benchmarks/{NAME}"
 DATASET = f"{RESULTS}/dataset"
 DATASET_TABLES = [f"{DATASET}/{t}.parquet" for t in ("assemblies", "parts", "points", "trajectories", "steps", "rejects")]
+
+
+# One row per model variant (ablations, sensitivity, baselines): config/variants.tsv.
+VARIANTS_FILE = os.path.normpath(os.path.join(workflow.current_basedir, "..", "..", "config", "variants.tsv"))
+variant_space = Paramspace(pd.read_csv(VARIANTS_FILE, sep="\t", dtype=str, keep_default_na=False))
+VARIANT_NAMES = list(variant_space.dataframe["name"])
+VARIANTS = {name: load_variant(VARIANTS_FILE, name) for name in VARIANT_NAMES}
+SETTINGS = ["standard", "gt_order"]
+# variants that agree on everything the order model sees share one order model,
+# trained by the first of them
+ORDER_OF_VARIANT = {name: v.order_key for name, v in VARIANTS.items()}
+VARIANT_OF_ORDER = {}
+for _name, _key in ORDER_OF_VARIANT.items():
+    VARIANT_OF_ORDER.setdefault(_key, _name)
+
+
+wildcard_constraints:
+    variant="|".join(VARIANT_NAMES),
+    setting="standard|gt_order",
+
+
+def variant_row(name, *, training_only=True):
+    """A variant's row as JSON: a rule's param, so editing one row reruns only its jobs."""
+    row = VARIANTS[name].to_dict()
+    if training_only:  # what the models see; the description and the simulated settings do not change them
+        row.pop("description")
+        row.pop("simulate")
+    return json.dumps(row, sort_keys=True)
+
+
+def order_row(order_key):
+    """The fields that define an order model (shared by several variants)."""
+    row = json.loads(variant_row(VARIANT_OF_ORDER[order_key]))
+    return json.dumps({k: row[k] for k in ("model", "use_text", "use_image", "mask_steps")}, sort_keys=True)
+
+
+def is_simulated(variant, setting):
+    return setting in VARIANTS[variant].simulated_settings
 
 
 def stage_config(*sections):
@@ -26,4 +67,8 @@ def final_outputs():
         *DATASET_TABLES,
         f"{RESULTS}/tables/dataset_stats.md",
         f"{RESULTS}/figures/dataset_stats.png",
+        f"{RESULTS}/manuals/steps.parquet",
+        *REPORT_TABLE_FILES,
+        *REPORT_FIGURE_FILES,
+        f"{RESULTS}/report/index.html",
     ]

@@ -2,15 +2,18 @@
 # ground truth, and the text-effect data.
 
 
-wildcard_constraints:
-    setting="standard|gt_order",
+def evaluate_inputs(wildcards):
+    """Predictions, and the rollouts where the variants table simulates this setting."""
+    inputs = {"predictions": f"{RESULTS}/variants/{wildcards.variant}/predictions.parquet"}
+    if is_simulated(wildcards.variant, wildcards.setting):
+        inputs["rollouts"] = f"{RESULTS}/variants/{wildcards.variant}/rollouts_{wildcards.setting}.parquet"
+    return inputs
 
 
 rule evaluate_variant:
     input:
+        unpack(evaluate_inputs),
         dataset=DATASET_TABLES,
-        predictions=f"{RESULTS}/predictions/{{variant}}/{{setting}}.parquet",
-        rollouts=f"{RESULTS}/rollouts/{{variant}}/{{setting}}.parquet",
     output:
         metrics=f"{RESULTS}/metrics/{{variant}}/{{setting}}.parquet",
         failures=f"{RESULTS}/metrics/{{variant}}/{{setting}}_failures.parquet",
@@ -22,16 +25,17 @@ rule evaluate_variant:
         config=stage_config("metrics"),
         code=code_digest("metrics", "io", "stages/evaluate"),
         dataset=DATASET,
+        rollouts=lambda wildcards, input: f"--rollouts {input.rollouts}" if hasattr(input, "rollouts") else "",
     shell:
         "assemblybench evaluate --dataset {params.dataset} --predictions {input.predictions} "
-        "--rollouts {input.rollouts} --variant {wildcards.variant} --setting {wildcards.setting} "
+        "{params.rollouts} --variant {wildcards.variant} --setting {wildcards.setting} "
         "--out {output.metrics} --failures {output.failures} --config {params.config:q} --log {log}"
 
 
 rule evaluate_gt_sim:
     input:
         dataset=DATASET_TABLES,
-        rollouts=f"{RESULTS}/rollouts/ground_truth/gt_order.parquet",
+        rollouts=f"{RESULTS}/simulation/ground_truth.parquet",
     output:
         metrics=f"{RESULTS}/metrics/ground_truth_sim.parquet",
         exceptions=f"{RESULTS}/tables/ground_truth_sim_exceptions.parquet",

@@ -7,7 +7,6 @@ rule predict_variant:
         order=lambda wildcards: f"{RESULTS}/order/{ORDER_OF_VARIANT[wildcards.variant]}/order.pt",
         trajectory=f"{RESULTS}/variants/{{variant}}/trajectory.pt",
         features=f"{RESULTS}/features/index.parquet",
-        variants=VARIANTS_FILE,
     output:
         f"{RESULTS}/variants/{{variant}}/predictions.parquet",
     log:
@@ -17,10 +16,12 @@ rule predict_variant:
     params:
         config=stage_config("features", "model", "train"),
         code=code_digest("models", "predict", "baselines/heuristic"),
+        row=lambda wildcards: variant_row(wildcards.variant),
+        variants=VARIANTS_FILE,
         features=f"{RESULTS}/features",
         dataset=DATASET,
     threads: 1
     shell:
         "assemblybench predict --variant {wildcards.variant} --order-model {input.order} "
         "--trajectory-model {input.trajectory} --features {params.features} --dataset {params.dataset} "
-        "--variants {input.variants} --config {params.config:q} --out {output} --threads {threads} --log {log}"
+        "--variants {params.variants} --config {params.config:q} --out {output} --threads {threads} --log {log}"

@@ -6,13 +6,12 @@
 # included; a name left out is reported as "not run". Names: friction,
 # postprocess, classical, rollouts (ROLLOUTS of the qualitative variant).
 
-import pandas as pd
 
 from assemblybench.report.build import FIGURES as REPORT_FIGURES
 from assemblybench.report.build import TABLES as REPORT_TABLES
 
-REPORT_VARIANTS = list(pd.read_csv("config/variants.tsv", sep="\t", dtype=str, keep_default_na=False)["name"])
-REPORT_SETTINGS = ["standard", "gt_order"]
+REPORT_VARIANTS = VARIANT_NAMES
+REPORT_SETTINGS = SETTINGS
 REPORT_EXTRA_INPUTS = globals().get("REPORT_EXTRA_INPUTS", {})
 REPORT_QUALITATIVE = config.get("report", {}).get("qualitative_variant", "assemblydyno")
 REPORT_TEXT_PAIR = ("assemblydyno", "wo_text")
@@ -42,6 +41,9 @@ def report_figure_inputs(wildcards=None):
     inputs["manual_steps"] = f"{RESULTS}/manuals/steps.parquet"
     if REPORT_QUALITATIVE in REPORT_VARIANTS:
         inputs["predictions"] = f"{RESULTS}/variants/{REPORT_QUALITATIVE}/predictions.parquet"
+        setting = config.get("report", {}).get("qualitative_setting", "gt_order")
+        if is_simulated(REPORT_QUALITATIVE, setting):
+            inputs["rollouts"] = f"{RESULTS}/variants/{REPORT_QUALITATIVE}/rollouts_{setting}.parquet"
     return inputs
 
 
@@ -60,7 +62,7 @@ def report_flags(input) -> str:
 rule report_tables:
     input:
         unpack(lambda wildcards: {**report_metrics_inputs(), **{k: v for k, v in REPORT_EXTRA_INPUTS.items() if k != "rollouts"}}),
-        variants="config/variants.tsv",
+        variants=VARIANTS_FILE,
     output:
         REPORT_TABLE_FILES,
     log:
@@ -80,7 +82,7 @@ rule report_tables:
 rule report_figures:
     input:
         unpack(lambda wildcards: {**report_figure_inputs(), **REPORT_EXTRA_INPUTS}),
-        variants="config/variants.tsv",
+        variants=VARIANTS_FILE,
     output:
         REPORT_FIGURE_FILES,
     log:
@@ -103,7 +105,7 @@ rule report_page:
         REPORT_FIGURE_FILES,
         dataset_stats=[f"{RESULTS}/tables/dataset_stats.csv", f"{RESULTS}/figures/dataset_stats.png"],
         manual_steps=f"{RESULTS}/manuals/steps.parquet",
-        variants="config/variants.tsv",
+        variants=VARIANTS_FILE,
     output:
         f"{RESULTS}/report/index.html",
     log:

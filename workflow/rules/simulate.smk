@@ -4,9 +4,9 @@
 rule simulate_rollouts:
     input:
         DATASET_TABLES,
-        predictions=f"{RESULTS}/predictions/{{variant}}/{{setting}}.parquet",
+        predictions=f"{RESULTS}/variants/{{variant}}/predictions.parquet",
     output:
-        f"{RESULTS}/simulation/{{variant}}/{{setting}}.parquet",
+        f"{RESULTS}/variants/{{variant}}/rollouts_{{setting}}.parquet",
     log:
         f"{LOGS}/simulate_rollouts/{{variant}}/{{setting}}.log",
     benchmark:
@@ -18,7 +18,7 @@ rule simulate_rollouts:
     threads: config["sim"]["workers"]
     shell:
         "assemblybench simulate --dataset {params.dataset} --predictions {input.predictions} "
-        "--out {output} --config {params.config:q} --log {log}"
+        "--setting {wildcards.setting} --out {output} --config {params.config:q} --log {log}"
 
 
 rule simulate_ground_truth:

@@ -13,7 +13,7 @@ from .losses import LossWeights
 VARIANT_COLUMNS = {
     "name": str, "model": str, "use_text": bool, "use_image": bool, "predict_trajectory": bool,
     "lambda_p": float, "lambda_t": float, "lambda_r": float, "lambda_st": float, "lambda_sr": float,
-    "lambda_rmse": float, "mask_steps": int, "description": str,
+    "lambda_rmse": float, "mask_steps": int, "simulate": str, "description": str,
 }
 
 
@@ -72,7 +72,17 @@ class Variant:
     lambda_sr: float = 20.0
     lambda_rmse: float = 0.0
     mask_steps: int = 0  # 0: every diagram; > 0: the masked token set of the features stage
+    # settings whose predictions are executed in the simulator: "standard,gt_order", "gt_order" or "none"
+    simulate: str = "standard,gt_order"
     description: str = ""
+
+    @property
+    def simulated_settings(self) -> list[str]:
+        settings = [] if self.simulate.strip() == "none" else [s.strip() for s in self.simulate.split(",") if s.strip()]
+        unknown = sorted(set(settings) - {"standard", "gt_order"})
+        if unknown:
+            raise ValueError(f"variant {self.name!r}: simulate lists unknown settings {unknown}")
+        return settings
 
     @property
     def weights(self) -> LossWeights:

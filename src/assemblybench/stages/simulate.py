@@ -44,6 +44,7 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("simulate", help="Newton rollouts of predicted trajectories (ROLLOUTS table)")
     p.add_argument("--dataset", required=True, help="dataset folder")
     p.add_argument("--predictions", required=True, help="predictions table (PREDICTIONS schema)")
+    p.add_argument("--setting", choices=["standard", "gt_order"], help="simulate this setting only")
     p.add_argument("--out", required=True, help="ROLLOUTS table to write")
     p.add_argument("--config", required=True, help="config YAML file, or its sections as JSON")
     p.add_argument("--log", help="log file (progress also goes to stderr)")
@@ -220,8 +221,11 @@ def run_simulate(args) -> None:
     _setup_logging(args.log)
     config = _sim_config(args.config)
     predictions = schema.read_table(args.predictions, schema.PREDICTIONS)
+    if args.setting:
+        predictions = predictions[predictions.setting == args.setting]
     if predictions.empty:
-        raise ValueError(f"{args.predictions}: no predictions; rebuild it with the predict stage")
+        raise ValueError(f"{args.predictions}: no predictions{' for setting ' + args.setting if args.setting else ''}; "
+                         "rebuild it with the predict stage")
     simulate_table(predictions, args.dataset, args.out, config)
 
 
