@@ -2,6 +2,7 @@
 # Every key is described in workflow/schemas/config.schema.yaml.
 name: default
 seed: 0
+variants: config/variants.tsv
 
 dataset:
   n_assemblies: 60

@@ -2,6 +2,7 @@
 # host or a cluster (see profiles/gpu and profiles/slurm).
 name: paper
 seed: 0
+variants: config/variants.tsv
 
 dataset:
   n_assemblies: 2789

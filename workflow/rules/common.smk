@@ -19,7 +19,7 @@ DATASET_TABLES = [f"{DATASET}/{t}.parquet" for t in ("assemblies", "parts", "poi
 
 
 # One row per model variant (ablations, sensitivity, baselines): config/variants.tsv.
-VARIANTS_FILE = os.path.normpath(os.path.join(workflow.current_basedir, "..", "..", "config", "variants.tsv"))
+VARIANTS_FILE = os.path.normpath(os.path.join(workflow.current_basedir, "..", "..", config["variants"]))
 variant_space = Paramspace(pd.read_csv(VARIANTS_FILE, sep="\t", dtype=str, keep_default_na=False))
 VARIANT_NAMES = list(variant_space.dataframe["name"])
 VARIANTS = {name: load_variant(VARIANTS_FILE, name) for name in VARIANT_NAMES}

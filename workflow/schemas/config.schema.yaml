@@ -7,6 +7,10 @@ properties:
     pattern: "^[A-Za-z0-9_-]+$"
     default: default
     description: Name of this configuration; results go to results/<name>/.
+  variants:
+    type: string
+    default: config/variants.tsv
+    description: Table of model variants (one row each), relative to the repository root.
   seed:
     type: integer
     default: 0

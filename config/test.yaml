@@ -1,0 +1,26 @@
+# A tiny run for the end-to-end workflow test: a handful of assemblies, one epoch,
+# four variants. Overrides config/config.yaml (snakemake --configfile config/test.yaml).
+name: test
+variants: config/variants_test.tsv
+
+dataset:
+  n_assemblies: 8
+  families: [bayonet, dowel_blocks, hinge, twist_tube]
+  family_weights: {}
+  n_points: 200
+  splits: {train: 0.6, val: 0.2, test: 0.2}
+
+bench:
+  dataset_assemblies: 2
+
+manuals:
+  sizes: [224]
+
+train:
+  epochs: 1
+  order_epochs: 1
+
+report:
+  qualitative_assemblies: 1
+  qualitative_max_steps: 3
+  manual_links: 1

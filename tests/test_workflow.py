@@ -1,0 +1,70 @@
+"""The workflow itself: the DAG resolves under every profile, and a tiny config runs end to end."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SNAKEMAKE = [sys.executable, "-m", "snakemake"]
+
+
+def snakemake(*args: str, cwd: Path, timeout: int = 1800) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}",
+           "HF_HUB_OFFLINE": "1", "TRANSFORMERS_OFFLINE": "1"}
+    return subprocess.run([*SNAKEMAKE, "-s", str(REPO / "Snakefile"), "--directory", str(cwd), *args],
+                          cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize("profile", ["default", "gpu", "slurm"])
+@pytest.mark.parametrize("configfile", ["config/config.yaml", "config/paper.yaml"])
+def test_dry_run_plans_every_stage(tmp_path, profile, configfile):
+    if profile == "slurm":
+        pytest.importorskip("snakemake_executor_plugin_slurm")
+    done = snakemake("-n", "--profile", str(REPO / "profiles" / profile), "--configfile", str(REPO / configfile),
+                     cwd=tmp_path, timeout=300)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    for rule in ("dataset_build", "manuals_render", "features_encode", "train_order", "train_variant",
+                 "predict_variant", "simulate_rollouts", "evaluate_variant", "report_page"):
+        assert rule in done.stdout, f"{rule} missing from the plan"
+
+
+def test_one_ablation_builds_only_what_it_needs(tmp_path):
+    done = snakemake("-n", "--cores", "2", "results/default/metrics/wo_lsr/gt_order.parquet", cwd=tmp_path, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "train_variant" in done.stdout and "wo_lsr" in done.stdout
+    # only the ablation's own trajectory model, no other variant's
+    assert "variants/wo_text/" not in done.stdout and "report_page" not in done.stdout
+
+
+def test_a_bad_config_key_fails_at_start_with_its_name(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("dataset:\n  n_points: -5\n")
+    done = snakemake("-n", "--cores", "1", "--configfile", str(bad), cwd=tmp_path, timeout=300)
+    assert done.returncode != 0
+    assert "n_points" in done.stdout + done.stderr
+
+
+@pytest.mark.slow
+def test_tiny_config_runs_end_to_end(tmp_path):
+    done = snakemake("--cores", "2", "--configfile", str(REPO / "config" / "test.yaml"), cwd=tmp_path)
+    assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-4000:]
+    results = tmp_path / "results" / "test"
+    assert (results / "report" / "index.html").stat().st_size > 10_000
+    main = (results / "tables" / "main.md").read_text()
+    assert "AssemblyDyno" in main
+    metrics = pd.read_parquet(results / "metrics" / "assemblydyno" / "gt_order.parquet")
+    aggregate = metrics[metrics.assembly_id.isna() & metrics.category.isna() & metrics.step.isna() & metrics.k.isna()]
+    values = dict(zip(aggregate.metric, aggregate.value))
+    assert 0.0 <= values["pa"] <= 1.0 and 0.0 <= values["sim_pa"] <= 1.0
+    # every rule left a log and a benchmark
+    assert any((tmp_path / "logs" / "test").rglob("*.log"))
+    assert any((tmp_path / "benchmarks" / "test").rglob("*.tsv"))
+    # a second run has nothing to do: every output is cached
+    again = snakemake("--cores", "2", "--configfile", str(REPO / "config" / "test.yaml"), "-n", cwd=tmp_path, timeout=300)
+    assert "Nothing to be done" in again.stdout + again.stderr
