@@ -1,0 +1,308 @@
+"""Classical motion planning (OMPL's RRT and RRT-Connect) from predicted final poses.
+
+The appendix experiment "Performance of Classic Motion Planning": for each
+assembly step, the part predicted at that step must move from a free pose to
+its predicted final pose while the parts of every earlier step stand fixed at
+their predicted final poses. We report the share of steps for which a planner
+returns any path within each time limit, beside our own disassembly planner
+(the per-assembly planning time of the dataset stage).
+
+Problem of one step s (setting ``gt_order``: the true part order):
+
+* state space SE(3) of the moving part's pose (its canonical frame in the world);
+  translation bounds = the bounding box of the scene (fixed parts at their
+  predicted poses, the moving part at start and goal) enlarged by
+  ``bounds_margin_rel`` x its longest side on every side;
+* start = the predicted trajectory's k = 0 pose (the model's free start; the
+  paper plans "from a free pose"), goal = the predicted k = T-1 pose, exactly
+  as predicted;
+* validity = no triangle of the moving part intersects a fixed part's
+  (``fcl_scene.MeshScene``, no tolerance: a classical planner needs a
+  collision-free goal, which is what the experiment shows);
+* metric d = |t_a - t_b| + r * angle(q_a, q_b), r = the moving part's radius
+  (farthest vertex from its canonical origin), so d bounds how far any point
+  of the part moves; motions are checked every ``resolution_rel`` x the part's
+  longest side of d.
+
+Step 0 (the base part) has no earlier part to collide with and is not planned.
+
+Timing: each planner runs once per step with the largest time limit and we
+record the time of its first exact solution; "solved within t" is
+``solved and time_s <= t``. This equals running once per limit because RRT and
+RRT-Connect stop at their first solution and, with OMPL's RNG seeded per step
+(``ompl.util.RNG.setSeed``), draw the same samples whatever the limit: the run
+with limit t is a prefix of the run with the largest limit (up to timing noise
+of the machine). Approximate solutions (RRT's nearest state at the timeout)
+do not count.
+
+A goal in collision admits no exact path (OMPL's motion validator checks a
+motion's end state): RRT-Connect keeps trying to sample a valid goal until the
+limit, then answers ``Invalid goal``; RRT searches until the limit and returns
+an approximate solution. With ``run_on_invalid_goal = False`` such steps are
+recorded as unsolved without running the planners (status ``goal in collision
+(not run)``), which changes no number and saves up to the largest limit per
+step and planner. Worst-case time budget: n_steps x max(time_limits_s) x
+n_planners (default 20 x 5 s x 2 = 200 s; paper scale every test step x 120 s x 2).
+
+Our planner: the share of assemblies whose ``plan_time_s`` (assemblies table)
+is at most t; assemblies the planner gave up on (``planner:`` rejects of the
+dataset stage) count as unsolved.
+"""
+
+from __future__ import annotations
+
+import zlib
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+import pandas as pd
+import trimesh
+
+from ..config import dataclass_from
+from ..geometry.transforms import pose_to_matrix
+from .fcl_scene import MeshScene, bvh_model
+
+RRT = "RRT"
+RRT_CONNECT = "RRT-Connect"
+OURS = "Ours (disassembly planner)"
+EXACT = "Exact solution"
+GOAL_NOT_RUN = "goal in collision (not run)"
+
+
+@dataclass(frozen=True)
+class ClassicalConfig:
+    """The ``classical:`` config section (plus the workflow seed)."""
+
+    planners: tuple[str, ...] = (RRT, RRT_CONNECT)
+    time_limits_s: tuple[float, ...] = (1.0, 2.0, 5.0)
+    setting: str = "gt_order"  # predictions setting whose final poses are planned to
+    split: str | None = "test"  # assemblies whose steps are planned; None: every predicted one
+    max_steps: int | None = 20  # steps drawn (seeded) from the split's planned steps; None: all
+    bounds_margin_rel: float = 1.0  # translation bounds: scene box enlarged by this x its longest side
+    resolution_rel: float = 0.01  # motion-check spacing, fraction of the moving part's longest side
+    run_on_invalid_goal: bool = False  # also run the planners when the goal is in collision
+    seed: int = 0
+
+    def __post_init__(self):
+        object.__setattr__(self, "planners", tuple(self.planners))
+        object.__setattr__(self, "time_limits_s", tuple(float(t) for t in self.time_limits_s))
+        unknown = [p for p in self.planners if p not in planner_classes()]
+        if unknown:
+            raise ValueError(f"classical.planners: unknown planners {unknown}; known: {sorted(planner_classes())}")
+        if not self.time_limits_s or min(self.time_limits_s) <= 0:
+            raise ValueError(f"classical.time_limits_s must be positive seconds, got {list(self.time_limits_s)}")
+
+    @classmethod
+    def from_dict(cls, section: dict | None, seed: int = 0) -> "ClassicalConfig":
+        return dataclass_from(cls, {**(section or {}), "seed": seed})
+
+    @property
+    def max_time_s(self) -> float:
+        return max(self.time_limits_s)
+
+
+def planner_classes() -> dict[str, Callable]:
+    from ompl import geometric as og
+
+    return {RRT: og.RRT, RRT_CONNECT: og.RRTConnect}
+
+
+# ---------------------------------------------------------------- one planning problem
+
+
+@dataclass
+class PlanOutcome:
+    solved: bool  # an exact solution within the time limit
+    time_s: float  # planner computation time (the first solution's when solved)
+    status: str  # OMPL's planner status
+    n_checks: int  # state validity checks
+    path: np.ndarray = field(default_factory=lambda: np.zeros((0, 7)))  # (n, 7) poses when solved
+
+
+def step_seed(seed: int, assembly_id: str, step: int) -> int:
+    """A per-step OMPL seed in [1, 2^31 - 1] (OMPL ignores 0)."""
+    return zlib.crc32(f"{seed}/{assembly_id}/{step}".encode()) % (2**31 - 2) + 1
+
+
+def _set_state(state, pose: np.ndarray) -> None:
+    q = np.asarray(pose[:4], float) / np.linalg.norm(pose[:4])
+    state.setXYZ(float(pose[4]), float(pose[5]), float(pose[6]))
+    rot = state.rotation()
+    rot.w, rot.x, rot.y, rot.z = map(float, q)
+
+
+def _state_pose(state) -> np.ndarray:
+    rot = state.rotation()
+    return np.array([rot.w, rot.x, rot.y, rot.z, state.getX(), state.getY(), state.getZ()])
+
+
+def plan_motion(scene: MeshScene, start: np.ndarray, goal: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                planner: str, time_limit_s: float, seed: int, segment_length: float, radius: float) -> PlanOutcome:
+    """Run one OMPL planner from pose `start` to pose `goal` in SE(3) among `scene`'s fixed parts.
+
+    `lo`, `hi`: translation bounds (metres); `segment_length`: longest motion
+    (metric |dt| + radius * angle) between validity checks; `seed`: OMPL's
+    global seed, set before the problem's samplers exist.
+    """
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LOG_NONE)  # statuses are recorded; OMPL's console chatter is not wanted
+    ou.RNG.setSeed(int(seed))
+    space = ob.SE3StateSpace()
+    bounds = ob.RealVectorBounds(3)
+    for i in range(3):
+        bounds.setLow(i, float(lo[i]))
+        bounds.setHigh(i, float(hi[i]))
+    space.setBounds(bounds)
+    space.setSubspaceWeight(1, float(radius))  # d = |dt| + r * angle
+    setup = og.SimpleSetup(space)
+    n_checks_before = scene.n_checks
+
+    def is_valid(state) -> bool:
+        rot = state.rotation()
+        return not scene.in_collision_qt((rot.w, rot.x, rot.y, rot.z), (state.getX(), state.getY(), state.getZ()))
+
+    setup.setStateValidityChecker(is_valid)
+    info = setup.getSpaceInformation()
+    info.setStateValidityCheckingResolution(min(1.0, segment_length / space.getMaximumExtent()))
+    start_state, goal_state = space.allocState(), space.allocState()
+    _set_state(start_state, start)
+    _set_state(goal_state, goal)
+    setup.setStartAndGoalStates(start_state, goal_state)
+    setup.setPlanner(planner_classes()[planner](info))
+    status = setup.solve(float(time_limit_s))
+    status_text = str(status.asString()) if hasattr(status, "asString") else str(status)
+    solved = status_text == EXACT and setup.haveExactSolutionPath()
+    path = np.array([_state_pose(s) for s in setup.getSolutionPath().getStates()]) if solved else np.zeros((0, 7))
+    return PlanOutcome(solved=bool(solved), time_s=float(setup.getLastPlanComputationTime()), status=status_text,
+                       n_checks=scene.n_checks - n_checks_before, path=path)
+
+
+def translation_bounds(points: np.ndarray, margin_rel: float) -> tuple[np.ndarray, np.ndarray]:
+    """Box of `points` ((n, 3), metres) enlarged by margin_rel x its longest side on every side."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    margin = margin_rel * float(np.max(hi - lo))
+    return lo - margin, hi + margin
+
+
+def world_vertices(mesh: trimesh.Trimesh, pose: np.ndarray) -> np.ndarray:
+    M = pose_to_matrix(np.asarray(pose, float))
+    return np.asarray(mesh.vertices) @ M[:3, :3].T + M[:3, 3]
+
+
+# ---------------------------------------------------------------- one assembly step
+
+
+@dataclass
+class StepProblem:
+    """Step `step` of an assembly: the moving part, its start and goal, the fixed parts."""
+
+    assembly_id: str
+    step: int
+    part_id: str
+    moving_mesh: trimesh.Trimesh  # canonical frame
+    start: np.ndarray  # (7,) predicted k = 0
+    goal: np.ndarray  # (7,) predicted k = T-1
+    fixed_meshes: list[trimesh.Trimesh]  # earlier steps' parts, canonical frames
+    fixed_poses: np.ndarray  # (m, 7) their predicted final poses
+    true_goal: np.ndarray | None = None  # (7,) the dataset's assembled pose of the part
+    true_fixed_poses: np.ndarray | None = None  # (m, 7) the earlier parts' assembled poses
+
+
+def step_rows(problem: StepProblem, cfg: ClassicalConfig, models: dict | None = None) -> list[dict]:
+    """Plan one step with every configured planner; one row per planner (the STEPS table's columns).
+
+    `models` caches BVH models by id(mesh) across the steps of one assembly.
+    """
+    models = {} if models is None else models
+
+    def model(mesh):
+        if id(mesh) not in models:
+            models[id(mesh)] = bvh_model(mesh)
+        return models[id(mesh)]
+
+    moving = model(problem.moving_mesh)
+    fixed = [model(m) for m in problem.fixed_meshes]
+    scene = MeshScene(list(zip(fixed, problem.fixed_poses)), moving)
+    start_hit = scene.in_collision(problem.start)
+    goal_hit = scene.in_collision(problem.goal)
+    true_hit = None
+    if problem.true_goal is not None:
+        true_hit = MeshScene(list(zip(fixed, problem.true_fixed_poses)), moving).in_collision(problem.true_goal)
+
+    points = [world_vertices(problem.moving_mesh, problem.start), world_vertices(problem.moving_mesh, problem.goal),
+              problem.start[None, 4:7], problem.goal[None, 4:7]]
+    points += [world_vertices(m, p) for m, p in zip(problem.fixed_meshes, problem.fixed_poses)]
+    lo, hi = translation_bounds(np.vstack(points), cfg.bounds_margin_rel)
+    radius = float(np.max(np.linalg.norm(np.asarray(problem.moving_mesh.vertices), axis=1)))
+    segment = cfg.resolution_rel * float(np.max(problem.moving_mesh.extents))
+    seed = step_seed(cfg.seed, problem.assembly_id, problem.step)
+
+    base = {"assembly_id": problem.assembly_id, "step": int(problem.step), "part_id": problem.part_id,
+            "goal_in_collision": bool(goal_hit), "start_in_collision": bool(start_hit),
+            "true_goal_in_collision": true_hit}
+    rows = []
+    for planner in cfg.planners:
+        if goal_hit and not cfg.run_on_invalid_goal:
+            outcome = PlanOutcome(solved=False, time_s=float("nan"), status=GOAL_NOT_RUN, n_checks=0)
+        else:
+            outcome = plan_motion(scene, problem.start, problem.goal, lo, hi, planner, cfg.max_time_s, seed, segment, radius)
+        rows.append({**base, "algorithm": planner, "solved": outcome.solved, "time_s": outcome.time_s,
+                     "status": outcome.status, "n_checks": int(outcome.n_checks)})
+    return rows
+
+
+def invalid_rows(assembly_id: str, step: int, part_id: str, reason: str, cfg: ClassicalConfig) -> list[dict]:
+    """Rows of a step that cannot be planned (bad prediction): unsolved, with the reason as status."""
+    return [{"assembly_id": assembly_id, "step": int(step), "part_id": part_id, "goal_in_collision": None,
+             "start_in_collision": None, "true_goal_in_collision": None, "algorithm": planner, "solved": False,
+             "time_s": float("nan"), "status": f"invalid prediction: {reason}", "n_checks": 0} for planner in cfg.planners]
+
+
+# ---------------------------------------------------------------- which steps, and the success table
+
+
+def select_steps(predictions: pd.DataFrame, assembly_ids: list[str] | None, max_steps: int | None, seed: int) -> pd.DataFrame:
+    """The (assembly_id, step) pairs to plan: every predicted step >= 1 of `assembly_ids`, or a seeded sample.
+
+    Returns them sorted by (assembly_id, step).
+    """
+    steps = predictions[["assembly_id", "step"]].drop_duplicates()
+    steps = steps[steps.step >= 1]
+    if assembly_ids is not None:
+        steps = steps[steps.assembly_id.isin(set(assembly_ids))]
+    steps = steps.sort_values(["assembly_id", "step"]).reset_index(drop=True)
+    if max_steps is not None and len(steps) > max_steps:
+        pick = np.sort(np.random.default_rng(seed).choice(len(steps), size=max_steps, replace=False))
+        steps = steps.iloc[pick].reset_index(drop=True)
+    return steps
+
+
+def success_table(steps: pd.DataFrame, time_limits_s, planners) -> pd.DataFrame:
+    """Share of steps each planner solved within each limit: solved and time_s <= t, over all its steps."""
+    rows = []
+    for planner in planners:
+        mine = steps[steps.algorithm == planner]
+        solved = mine.solved.to_numpy(bool)
+        times = mine.time_s.to_numpy(float)
+        for t in sorted(time_limits_s):
+            hit = solved & (times <= t)
+            rows.append({"algorithm": planner, "time_limit_s": float(t),
+                         "success_rate": float(hit.mean()) if len(mine) else float("nan"), "n": int(len(mine))})
+    return pd.DataFrame(rows, columns=["algorithm", "time_limit_s", "success_rate", "n"])
+
+
+def ours_success(plan_times_s: np.ndarray, n_failed: int, time_limits_s) -> pd.DataFrame:
+    """Share of assemblies our planner finished within each limit; `n_failed` assemblies it gave up on count as unsolved."""
+    times = np.asarray(plan_times_s, float)
+    n = len(times) + int(n_failed)
+    rows = [{"algorithm": OURS, "time_limit_s": float(t), "success_rate": float((times <= t).sum() / n) if n else float("nan"),
+             "n": int(n)} for t in sorted(time_limits_s)]
+    return pd.DataFrame(rows, columns=["algorithm", "time_limit_s", "success_rate", "n"])
+
+
+__all__ = ["ClassicalConfig", "PlanOutcome", "StepProblem", "plan_motion", "step_rows", "invalid_rows", "select_steps",
+           "success_table", "ours_success", "translation_bounds", "step_seed", "RRT", "RRT_CONNECT", "OURS"]
