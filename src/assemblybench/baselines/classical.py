@@ -262,6 +262,98 @@ def invalid_rows(assembly_id: str, step: int, part_id: str, reason: str, cfg: Cl
              "time_s": float("nan"), "status": f"invalid prediction: {reason}", "n_checks": 0} for planner in cfg.planners]
 
 
+def assembly_problems(record, rows: pd.DataFrame, steps: list[int], cfg: ClassicalConfig):
+    """Yield (step, part_id, StepProblem or None, reason or None) for the wanted `steps` of one assembly.
+
+    `record`: the dataset's ``AssemblyRecord``; `rows`: its PREDICTIONS rows of one
+    setting. The fixed parts of step s are the parts predicted at steps < s at
+    their predicted k = T-1 poses (a step whose prediction is unusable fixes
+    nothing, as in the simulate stage).
+    """
+    meshes = dict(zip(record.part_ids, record.meshes))
+    true_final = dict(zip(record.part_ids, record.final_poses()))
+    fixed_ids, fixed_poses = [], []
+    wanted = set(int(s) for s in steps)
+    pose_columns = ["qw", "qx", "qy", "qz", "tx", "ty", "tz"]
+    for step, r in rows.sort_values(["step", "k"]).groupby("step", sort=True):
+        step = int(step)
+        part_ids = list(r.part_id.unique())
+        traj = r[pose_columns].to_numpy(float)
+        reason = None
+        if len(part_ids) != 1:
+            reason = f"step {step} names several parts {part_ids}"
+        elif part_ids[0] not in meshes:
+            reason = f"predicted part {part_ids[0]!r} is not in assembly {record.assembly_id}"
+        elif list(r.k) != list(range(len(r))) or len(r) < 2:
+            reason = f"step {step} has time steps {list(r.k)[:4]}..; expected 0..T-1"
+        elif not np.all(np.isfinite(traj[[0, -1]])) or np.min(np.linalg.norm(traj[[0, -1], :4], axis=1)) < 1e-9:
+            reason = f"step {step} has a non-finite or zero-quaternion start or final pose"
+        part_id = str(part_ids[0])
+        if step in wanted:
+            if reason is not None:
+                yield step, part_id, None, reason
+            else:
+                yield step, part_id, StepProblem(
+                    assembly_id=record.assembly_id, step=step, part_id=part_id, moving_mesh=meshes[part_id],
+                    start=traj[0], goal=traj[-1], fixed_meshes=[meshes[p] for p in fixed_ids],
+                    fixed_poses=np.array(fixed_poses, float).reshape(-1, 7), true_goal=true_final[part_id],
+                    true_fixed_poses=np.array([true_final[p] for p in fixed_ids], float).reshape(-1, 7)), None
+        if reason is None:
+            fixed_ids.append(part_id)
+            fixed_poses.append(traj[-1])
+
+
+def evaluate_classical(dataset, predictions: pd.DataFrame, cfg: ClassicalConfig, progress=None) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """(success table, per-step table) of the configured planners on `predictions`, plus our planner's row.
+
+    `dataset`: ``io.dataset.Dataset``; `predictions`: a PREDICTIONS table;
+    `progress`: optional callable wrapping an iterable of steps (tqdm).
+    """
+    rows = predictions[predictions.setting == cfg.setting]
+    if rows.empty:
+        raise ValueError(f"predictions have no rows of setting {cfg.setting!r} (settings: "
+                         f"{sorted(predictions.setting.unique())}); predict that setting or set classical.setting")
+    variants = sorted(rows.variant.unique())
+    if len(variants) != 1:
+        raise ValueError(f"predictions hold several variants {variants}; pass one variant's predictions table")
+    ids = dataset.ids(cfg.split) if cfg.split is not None else None
+    chosen = select_steps(rows, ids, cfg.max_steps, cfg.seed)
+    if chosen.empty:
+        raise ValueError(f"no predicted steps >= 1 in split {cfg.split!r}; check classical.split and the predictions")
+    out = []
+    bar = progress(total=len(chosen)) if progress is not None else None
+    for aid, wanted in chosen.groupby("assembly_id", sort=True):
+        record = dataset.load(aid)
+        models: dict = {}
+        for step, part_id, problem, reason in assembly_problems(record, rows[rows.assembly_id == aid], list(wanted.step), cfg):
+            out += step_rows(problem, cfg, models) if problem is not None else invalid_rows(aid, step, part_id, reason, cfg)
+            if bar is not None:
+                bar.update(1)
+    if bar is not None:
+        bar.close()
+    steps = pd.DataFrame(out, columns=STEP_COLUMNS)
+    success = success_table(steps, cfg.time_limits_s, cfg.planners)
+    planned = dataset.assemblies.plan_time_s.to_numpy(float)
+    n_failed = planner_failures(dataset.root / "rejects.parquet")
+    success = pd.concat([success, ours_success(planned, n_failed, cfg.time_limits_s)], ignore_index=True)
+    return success, steps
+
+
+def planner_failures(rejects_path) -> int:
+    """Assemblies the dataset stage's planner gave up on (``planner:`` rejects); 0 if there is no rejects table."""
+    from ..io import schema
+
+    if not rejects_path.exists():
+        return 0
+    rejects = schema.read_table(rejects_path, schema.REJECTS)
+    failed = rejects[rejects.reason.astype(str).str.startswith("planner:")]
+    return int(failed.assembly_id.nunique())
+
+
+STEP_COLUMNS = ["assembly_id", "step", "part_id", "algorithm", "solved", "time_s", "goal_in_collision",
+                "start_in_collision", "true_goal_in_collision", "status", "n_checks"]
+
+
 # ---------------------------------------------------------------- which steps, and the success table
 
 
@@ -304,5 +396,5 @@ def ours_success(plan_times_s: np.ndarray, n_failed: int, time_limits_s) -> pd.D
     return pd.DataFrame(rows, columns=["algorithm", "time_limit_s", "success_rate", "n"])
 
 
-__all__ = ["ClassicalConfig", "PlanOutcome", "StepProblem", "plan_motion", "step_rows", "invalid_rows", "select_steps",
+__all__ = ["ClassicalConfig", "assembly_problems", "evaluate_classical", "PlanOutcome", "StepProblem", "plan_motion", "step_rows", "invalid_rows", "select_steps",
            "success_table", "ours_success", "translation_bounds", "step_seed", "RRT", "RRT_CONNECT", "OURS"]
