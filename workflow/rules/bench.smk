@@ -19,6 +19,41 @@ rule bench_dataset:
         "--out {output.table} 2>&1 | tee {log}"
 
 
+rule bench_render:
+    output:
+        table=f"{RESULTS}/bench/render.md",
+        csv=f"{RESULTS}/bench/render.csv",
+    log:
+        f"{LOGS}/bench_render.log",
+    benchmark:
+        f"{BENCH}/bench_render.tsv"
+    params:
+        config=stage_config("bench"),
+        code=code_digest("manuals", "stages/bench"),
+    shell:
+        "assemblybench bench-render --config {params.config:q} --out {output.table} 2> {log}"
+
+
+rule bench_rollouts:
+    input:
+        DATASET_TABLES,
+    output:
+        table=f"{RESULTS}/bench/rollouts.md",
+        csv=f"{RESULTS}/bench/rollouts.csv",
+    log:
+        f"{LOGS}/bench_rollouts.log",
+    benchmark:
+        f"{BENCH}/bench_rollouts.tsv"
+    params:
+        config=stage_config("bench", "sim"),
+        code=code_digest("sim", "stages/bench", "stages/simulate"),
+        dataset=DATASET,
+    shell:
+        "assemblybench bench-rollouts --dataset {params.dataset} --config {params.config:q} --out {output.table} 2> {log}"
+
+
 rule bench:
     input:
         rules.bench_dataset.output.table,
+        rules.bench_render.output.table,
+        rules.bench_rollouts.output.table,

@@ -1,0 +1,88 @@
+# The simulator experiments of the appendix: the friction ablation (true
+# trajectories replayed with and without friction, from true and from offset
+# starts) and the physics post-processing of predicted final poses. Included
+# before rules/report.smk, which reads REPORT_EXTRA_INPUTS.
+
+POSTPROCESS_VARIANT = config["sim_experiments"]["postprocess_variant"]
+POSTPROCESS_SETTING = config["sim_experiments"]["postprocess_setting"]
+FRICTION_ARMS = {  # arm -> rollouts of the true trajectories
+    "no_friction": f"{RESULTS}/simulation/ground_truth.parquet",  # rule simulate_ground_truth
+    "friction": f"{RESULTS}/simulation/ground_truth_friction.parquet",
+    "no_friction_offset": f"{RESULTS}/simulation/ground_truth_no_friction_offset.parquet",
+    "friction_offset": f"{RESULTS}/simulation/ground_truth_friction_offset.parquet",
+}
+
+REPORT_EXTRA_INPUTS = {**globals().get("REPORT_EXTRA_INPUTS", {}), "friction": f"{RESULTS}/tables/friction.parquet"}
+if POSTPROCESS_VARIANT in VARIANT_NAMES:  # otherwise the report says "not run"
+    REPORT_EXTRA_INPUTS["postprocess"] = f"{RESULTS}/tables/postprocess.parquet"
+
+
+def _arm_flags(arm):
+    friction = "--friction" if arm.startswith("friction") else ""
+    offset = "--offset" if arm.endswith("_offset") else ""
+    return f"{friction} {offset}".strip()
+
+
+rule simulate_gt_arm:
+    input:
+        DATASET_TABLES,
+    output:
+        f"{RESULTS}/simulation/ground_truth_{{arm}}.parquet",
+    wildcard_constraints:
+        arm="friction|no_friction_offset|friction_offset",
+    log:
+        f"{LOGS}/simulate_gt_arm/{{arm}}.log",
+    benchmark:
+        f"{BENCH}/simulate_gt_arm/{{arm}}.tsv"
+    params:
+        # the offset settings only matter to the offset arms
+        config=lambda wildcards: stage_config("sim", "sim_experiments") if wildcards.arm.endswith("_offset") else stage_config("sim"),
+        code=code_digest("sim", "sim_experiments", "stages/simulate", "stages/sim_experiments", "io"),
+        flags=lambda wildcards: _arm_flags(wildcards.arm),
+        dataset=DATASET,
+    threads: config["sim"]["workers"]
+    shell:
+        "assemblybench simulate-gt-arm --dataset {params.dataset} --out {output} {params.flags} "
+        "--config {params.config:q} --log {log}"
+
+
+rule friction_ablation:
+    input:
+        DATASET_TABLES,
+        **FRICTION_ARMS,
+    output:
+        f"{RESULTS}/tables/friction.parquet",
+    log:
+        f"{LOGS}/friction_ablation.log",
+    benchmark:
+        f"{BENCH}/friction_ablation.tsv"
+    params:
+        config=stage_config("sim", "metrics", "sim_experiments"),
+        code=code_digest("metrics", "sim_experiments", "stages/sim_experiments", "stages/evaluate", "io"),
+        dataset=DATASET,
+        arms=lambda wildcards, input: " ".join(f"--{arm.replace('_', '-')} {input[arm]}" for arm in FRICTION_ARMS),
+    shell:
+        "assemblybench friction-table --dataset {params.dataset} {params.arms} --out {output} "
+        "--config {params.config:q} --log {log}"
+
+
+rule physics_postprocess:
+    input:
+        DATASET_TABLES,
+        predictions=f"{RESULTS}/variants/{POSTPROCESS_VARIANT}/predictions.parquet",
+    output:
+        table=f"{RESULTS}/tables/postprocess.parquet",
+        poses=f"{RESULTS}/simulation/postprocessed_{POSTPROCESS_VARIANT}_{POSTPROCESS_SETTING}.parquet",
+    log:
+        f"{LOGS}/physics_postprocess.log",
+    benchmark:
+        f"{BENCH}/physics_postprocess.tsv"
+    params:
+        config=stage_config("sim", "metrics", "sim_experiments"),
+        code=code_digest("sim", "metrics", "sim_experiments", "stages/sim_experiments", "stages/evaluate", "io"),
+        dataset=DATASET,
+    threads: config["sim"]["workers"]
+    shell:
+        "assemblybench postprocess --dataset {params.dataset} --predictions {input.predictions} "
+        "--variant {POSTPROCESS_VARIANT} --setting {POSTPROCESS_SETTING} --out {output.table} "
+        "--poses-out {output.poses} --config {params.config:q} --log {log}"
