@@ -156,3 +156,13 @@ trajectory:
     stationary_rel: 1.0e-4
     rotation_deg: 30.0
     insertion_part_rel: 0.5
+
+classical:            # RRT / RRT-Connect from predicted final poses (appendix); worst case max_steps x max limit x 2 planners
+  planners: [RRT, RRT-Connect]
+  time_limits_s: [1, 2, 5]
+  setting: gt_order
+  split: test
+  max_steps: 20       # seeded sample of the split's steps >= 1
+  bounds_margin_rel: 1.0
+  resolution_rel: 0.01
+  run_on_invalid_goal: false

@@ -154,3 +154,13 @@ trajectory:
     stationary_rel: 1.0e-4
     rotation_deg: 30.0
     insertion_part_rel: 0.5
+
+classical:            # RRT / RRT-Connect from predicted final poses (appendix); worst case steps x 120 s x 2 planners
+  planners: [RRT, RRT-Connect]
+  time_limits_s: [1, 2, 5, 10, 30, 60, 120]
+  setting: gt_order
+  split: test
+  max_steps: null     # every step >= 1 of the test split
+  bounds_margin_rel: 1.0
+  resolution_rel: 0.01
+  run_on_invalid_goal: false

@@ -396,3 +396,27 @@ properties:
           stationary_rel: {type: number, minimum: 0, default: 0.0001, description: "Total motion below this x part length (and this many radians): stationary (the base)."}
           rotation_deg: {type: number, minimum: 0, default: 30.0, description: "Total rotation at least this: rotational (or insert+rotate)."}
           insertion_part_rel: {type: number, minimum: 0, default: 0.5, description: "Translation while still overlapping the assembled parts at least this x part length: insertion (or insert+rotate)."}
+
+  classical:
+    type: object
+    default: {}
+    description: Classical motion planning (OMPL RRT, RRT-Connect) from predicted final poses, beside our planner's time (appendix table of classical planners).
+    additionalProperties: false
+    properties:
+      planners:
+        type: array
+        items: {type: string, enum: [RRT, RRT-Connect]}
+        default: [RRT, RRT-Connect]
+        description: "OMPL planners run on every step."
+      time_limits_s:
+        type: array
+        items: {type: number, exclusiveMinimum: 0}
+        minItems: 1
+        default: [1, 2, 5]
+        description: "Time limits (s) of the success rates; each planner runs once per step with the largest and its first-solution time is thresholded (paper: 1, 2, 5, 10, 30, 60, 120)."
+      setting: {type: string, enum: [standard, gt_order], default: gt_order, description: "Predictions setting whose final poses are the goals."}
+      split: {type: ["string", "null"], default: test, description: "Split whose steps are planned; null for every predicted assembly."}
+      max_steps: {type: ["integer", "null"], minimum: 1, default: 20, description: "Steps (>= 1; the base is not planned) drawn with the seed from the split; null for all. Worst-case time max_steps x max(time_limits_s) x planners."}
+      bounds_margin_rel: {type: number, minimum: 0, default: 1.0, description: "Translation bounds = the scene's bounding box enlarged by this x its longest side on every side."}
+      resolution_rel: {type: number, exclusiveMinimum: 0, default: 0.01, description: "Motion-check spacing, fraction of the moving part's longest side (metric |dt| + radius x angle)."}
+      run_on_invalid_goal: {type: boolean, default: false, description: "Also run the planners when the predicted goal is in collision (no exact path can exist; RRT then searches until the largest limit)."}

@@ -266,3 +266,35 @@ TEXT_EFFECT = pa.schema(
         pa.field("median_rel_diff", pa.float64(), nullable=False),  # median (CD_ablation - CD_full) / CD_ablation
     ]
 )
+
+
+# ---- written by the classical stage (appendix: classical motion planning)
+
+# share of tasks a planner returned any exact path for within each time limit
+# (steps for RRT / RRT-Connect, assemblies for our disassembly planner)
+CLASSICAL_SUCCESS = pa.schema(
+    [
+        pa.field("algorithm", pa.string(), nullable=False),  # "RRT", "RRT-Connect", "Ours (disassembly planner)"
+        pa.field("time_limit_s", pa.float64(), nullable=False),
+        pa.field("success_rate", pa.float64(), nullable=True),  # share in [0, 1]
+        pa.field("n", pa.int64(), nullable=False),  # tasks
+    ]
+)
+
+# one row per (planned step, planner): why a step failed
+CLASSICAL_STEPS = pa.schema(
+    [
+        pa.field("assembly_id", pa.string(), nullable=False),
+        pa.field("step", pa.int32(), nullable=False),
+        pa.field("part_id", pa.string(), nullable=False),
+        pa.field("algorithm", pa.string(), nullable=False),
+        pa.field("solved", pa.bool_(), nullable=False),  # exact path within the largest limit
+        pa.field("time_s", pa.float64(), nullable=True),  # planner time (the first solution's); null if not run
+        pa.field("goal_in_collision", pa.bool_(), nullable=True),  # predicted goal hits a fixed part; null: bad prediction
+        pa.field("start_in_collision", pa.bool_(), nullable=True),
+        # the dataset's assembled pose among the earlier parts' assembled poses hits (CAD contact)
+        pa.field("true_goal_in_collision", pa.bool_(), nullable=True),
+        pa.field("status", pa.string(), nullable=False),  # OMPL's planner status, or why it was not run
+        pa.field("n_checks", pa.int64(), nullable=False),  # state validity checks
+    ]
+)
