@@ -6,6 +6,10 @@ AdamW, gradient clipping, optional step decay; deterministic given the seed
 final checkpoint carries the configuration needed to rebuild the model.
 The trajectory model always sees the ground-truth order (Pi = identity, since
 samples are stored in step order).
+
+Under torchrun the same loop runs data-parallel (``distributed.py``): each
+optimiser step's batch is dealt to the ranks, batch norm is synced, and only
+rank 0 writes checkpoints, curves and the progress bar.
 """
 
 from __future__ import annotations
@@ -14,22 +18,40 @@ import logging
 import math
 import os
 import random
+from contextlib import nullcontext
 from dataclasses import asdict
 from pathlib import Path
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 import pandas as pd
 import torch
+from torch.nn.parallel import DistributedDataParallel
 from tqdm import tqdm
 
+from . import distributed
+from .distributed import SINGLE, Context
 from .io import schema
 from .models.config import ModelConfig, TrainConfig, Variant
-from .models.data import Sample, collate
-from .models.losses import match_targets, total_loss, trajectory_losses
+from .models.losses import LossWeights, match_targets, total_loss, trajectory_losses
 from .models.order import OrderModel
 from .models.trajectory import TrajectoryModel
 
+if TYPE_CHECKING:
+    from .models.data import Sample
+
 log = logging.getLogger(__name__)
+
+# losses.py: L_P is a mean over assemblies, every other term a mean over real parts
+ASSEMBLY_MEAN_TERMS = frozenset({"L_P"})
+
+
+def collate(samples: list[Sample], device: str | torch.device = "cpu") -> dict[str, torch.Tensor]:
+    """``models.data.collate``, imported on first use: that module pulls in the dataset
+    readers (trimesh), which the training steps themselves do not need."""
+    from .models import data
+
+    return data.collate(samples, device)
 
 
 def resolve_device(name: str) -> torch.device:
@@ -87,8 +109,12 @@ def load_model(path: str | Path, device: str | torch.device = "cpu") -> tuple[to
 
 # ---------------------------------------------------------------- losses per batch
 
+def unwrap(model: torch.nn.Module) -> torch.nn.Module:
+    return model.module if isinstance(model, DistributedDataParallel) else model
+
+
 def order_step(model: OrderModel, batch: dict) -> dict[str, torch.Tensor]:
-    return model.loss(model(batch), batch)
+    return unwrap(model).loss(model(batch), batch)
 
 
 def trajectory_step(model: TrajectoryModel, batch: dict, variant: Variant, loss_points: int) -> dict[str, torch.Tensor]:
@@ -104,6 +130,55 @@ def trajectory_step(model: TrajectoryModel, batch: dict, variant: Variant, loss_
     return terms
 
 
+def weighted_terms(terms: dict[str, torch.Tensor], weights: LossWeights | None, part_share: float,
+                   assembly_share: float) -> dict[str, torch.Tensor]:
+    """A micro-batch's loss terms as its share of the effective batch's terms.
+
+    A mean over real parts is multiplied by n_parts(micro) / n_parts(batch), L_P
+    (a mean over assemblies) by B(micro) / B(batch); the total is rebuilt from the
+    weighted terms, sum_X lambda_X w_X L_X (trajectory model, `weights` given), or
+    weighted as a part mean (order model). Summed over a batch's micro-batches
+    these are the terms of the whole batch.
+    """
+    out = {k: v * (assembly_share if k in ASSEMBLY_MEAN_TERMS else part_share) for k, v in terms.items() if k != "total"}
+    out["total"] = total_loss(out, weights) if weights is not None else terms["total"] * part_share
+    return out
+
+
+def optimiser_step(net: torch.nn.Module, optimiser: torch.optim.Optimizer, step: Callable, chunk: list,
+                   n_parts: list[int], make_batch: Callable, weights: LossWeights | None, grad_clip: float,
+                   ctx: Context = SINGLE, accumulation: int = 1, label: str = "") -> dict[str, float]:
+    """One optimiser step over the effective batch `chunk` (items with `n_parts`
+    parts each; ``make_batch(items)`` pads them into a batch on the device).
+
+    The batch is split into this rank's micro-batches (``distributed.micro_batches``);
+    each one's weighted loss is back-propagated (times W when dealt across ranks,
+    since DDP averages over ranks), gradients accumulate, DDP syncs them at the
+    last micro-step, then clipping and the update. Returns this rank's share of
+    the batch's loss terms (summed over ranks: the batch's terms).
+    """
+    plan = distributed.micro_batches(len(chunk), accumulation, ctx.world_size, ctx.rank)
+    batch_parts = sum(n_parts)
+    optimiser.zero_grad(set_to_none=True)
+    shares: dict[str, float] = {}
+    for i, micro in enumerate(plan):
+        distributed.set_batch_norm_sync(net, micro.synced)
+        defer_sync = isinstance(net, DistributedDataParallel) and i < len(plan) - 1
+        with net.no_sync() if defer_sync else nullcontext():
+            terms = step(net, make_batch([chunk[p] for p in micro.positions]))
+            if not torch.isfinite(terms["total"]):
+                raise FloatingPointError(f"{label}: non-finite loss; lower train.lr")
+            part = weighted_terms(terms, weights, sum(n_parts[p] for p in micro.positions) / batch_parts,
+                                  len(micro.positions) / len(chunk))
+            (part["total"] * ctx.world_size if micro.synced else part["total"]).backward()
+        counted = 1 if micro.synced else ctx.world_size  # a group every rank computed counts once over the ranks
+        for k, v in part.items():
+            shares[k] = shares.get(k, 0.0) + float(v.detach()) / counted
+    torch.nn.utils.clip_grad_norm_(net.parameters(), grad_clip)
+    optimiser.step()
+    return shares
+
+
 # ---------------------------------------------------------------- the loop
 
 def _atomic_save(obj, path: Path) -> None:
@@ -112,35 +187,62 @@ def _atomic_save(obj, path: Path) -> None:
     tmp.replace(path)
 
 
+def _sum_over_ranks(values: dict[str, float], ctx: Context, device) -> dict[str, float]:
+    if not ctx.active:
+        return values
+    names = sorted(values)
+    total = distributed.all_reduce_sum_(torch.tensor([values[k] for k in names], dtype=torch.float64, device=device), ctx)
+    return dict(zip(names, total.tolist()))
+
+
 @torch.no_grad()
-def recalibrate_batch_norm(model: torch.nn.Module, samples: list[Sample], batch_size: int, device) -> None:
+def recalibrate_batch_norm(model: torch.nn.Module, samples: list[Sample], batch_size: int, device,
+                           ctx: Context = SINGLE) -> None:
     """Set PointNet's batch-norm statistics to their exact average over `samples`
     under the current weights ("precise BN"). The running averages kept during
     training lag behind weights that change every step, and with few batches per
-    epoch they make eval-mode outputs far from train-mode ones."""
+    epoch they make eval-mode outputs far from train-mode ones.
+
+    Data-parallel, rank r averages the batches r, r + W, ... and the ranks'
+    averages are combined weighted by their batch counts, so every rank ends
+    with the average over all batches, as one process would."""
     norms = [m for m in model.points.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
     momenta = [m.momentum for m in norms]
     for m in norms:
         m.reset_running_stats()
         m.momentum = None  # cumulative average over the batches below
+    distributed.set_batch_norm_sync(model, False)  # each batch's own statistics
     model.points.train()
-    for i in range(0, len(samples), batch_size):
-        batch = collate(samples[i : i + batch_size], device)
+    starts = list(range(0, len(samples), batch_size))
+    for b in distributed.shard(len(starts), ctx):
+        batch = collate(samples[starts[b] : starts[b] + batch_size], device)
         model.points(batch["points"], batch["mask"])
+    if ctx.active:
+        for m in norms:
+            n = m.num_batches_tracked.to(m.running_mean)
+            stats = distributed.all_reduce_sum_(torch.cat([m.running_mean * n, m.running_var * n, n[None]]), ctx)
+            C = m.running_mean.numel()
+            m.running_mean.copy_(stats[:C] / stats[-1])
+            m.running_var.copy_(stats[C : 2 * C] / stats[-1])
+            m.num_batches_tracked.fill_(int(stats[-1].round()))
     for m, momentum in zip(norms, momenta):
         m.momentum = momentum
     model.eval()
 
 
-def _mean_losses(model, step, samples, batch_size, device) -> dict[str, float]:
+def _mean_losses(model, step, samples, batch_size, device, ctx: Context = SINGLE) -> dict[str, float]:
+    """Each loss term averaged over `samples` (eval mode); the batches are shared among the ranks."""
     model.eval()
     sums: dict[str, float] = {}
+    starts = list(range(0, len(samples), batch_size))
     with torch.no_grad():
-        for i in range(0, len(samples), batch_size):
-            chunk = samples[i : i + batch_size]
+        for b in distributed.shard(len(starts), ctx):
+            chunk = samples[starts[b] : starts[b] + batch_size]
             for k, v in step(model, collate(chunk, device)).items():
                 sums[k] = sums.get(k, 0.0) + float(v.detach()) * len(chunk)
-    return {k: v / len(samples) for k, v in sums.items()}
+    if ctx.active and not sums:  # a rank with no batch still joins the sum
+        sums = {k: 0.0 for k in step(model, collate(samples[:1], device))}
+    return {k: v / len(samples) for k, v in _sum_over_ranks(sums, ctx, device).items()}
 
 
 def _resumable(spec: dict) -> dict:
@@ -150,24 +252,34 @@ def _resumable(spec: dict) -> dict:
 
 
 def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainConfig, train: list[Sample],
-        val: list[Sample], out_dir: str | Path) -> Path:
-    """Train one model; writes ``<out_dir>/<kind>.pt``, ``<kind>_last.pt`` and ``<kind>_curve.parquet``."""
+        val: list[Sample], out_dir: str | Path, ctx: Context = SINGLE, accumulation: int = 1,
+        device: torch.device | None = None) -> Path:
+    """Train one model; writes ``<out_dir>/<kind>.pt``, ``<kind>_last.pt`` and ``<kind>_curve.parquet``.
+
+    `ctx` is this process's place in a data-parallel job (``distributed.session``);
+    `accumulation` micro-steps make one optimiser step of ``train_cfg.batch_size``
+    assemblies; `device` defaults to ``train_cfg.device``."""
     if not train:
         raise ValueError(f"variant {variant.name}: no training assemblies; check the dataset's train split")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     final_path, last_path, curve_path = out_dir / f"{kind}.pt", out_dir / f"{kind}_last.pt", out_dir / f"{kind}_curve.parquet"
-    device = resolve_device(train_cfg.device)
-    seed_everything(train_cfg.seed, device)
+    device = device or resolve_device(train_cfg.device)
+    seed_everything(train_cfg.seed, device)  # the same seed on every rank: identical initial weights
     spec = model_spec(kind, variant, model_cfg, train_cfg, train)
+    if accumulation > 1:
+        spec["accumulation"] = accumulation  # batch-norm groups change with it; a resumed run must agree
     model = build_model(spec).to(device)
+    if ctx.active:
+        distributed.convert_batch_norm(model)
     optimiser = torch.optim.AdamW(model.parameters(), lr=train_cfg.lr, weight_decay=train_cfg.weight_decay,
                                   betas=tuple(train_cfg.betas))
     epochs = train_cfg.order_epochs if kind == "order" else train_cfg.epochs
     step = order_step if kind == "order" else (lambda m, b: trajectory_step(m, b, variant, train_cfg.loss_points))
+    weights = None if kind == "order" else variant.weights
 
     start, rows = 0, []
-    if last_path.exists():
+    if last_path.exists():  # every rank loads it; only rank 0 writes it
         ckpt = torch.load(last_path, map_location=device, weights_only=False)
         if _resumable(ckpt["spec"]) == _resumable(spec):
             model.load_state_dict(ckpt["model_state"])
@@ -177,8 +289,11 @@ def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainCon
             log.info("%s/%s: resuming after epoch %d", variant.name, kind, ckpt["epoch"])
         else:
             log.info("%s/%s: %s has another configuration; starting afresh", variant.name, kind, last_path)
+    net = DistributedDataParallel(model, device_ids=[device] if device.type == "cuda" else None,
+                                  broadcast_buffers=False) if ctx.active else model
 
-    bar = tqdm(range(start, epochs), desc=f"{variant.name} {kind}", unit="epoch", initial=start, total=epochs)
+    bar = tqdm(range(start, epochs), desc=f"{variant.name} {kind}", unit="epoch", initial=start, total=epochs,
+               disable=not ctx.is_main)
     for epoch in bar:
         if train_cfg.lr_step_epochs > 0:
             for group in optimiser.param_groups:
@@ -190,25 +305,22 @@ def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainCon
             chunk = [train[j] for j in order[i : i + train_cfg.batch_size]]
             if len(chunk) == 1 and sum(s.n_parts for s in chunk) < 2:
                 continue  # batch norm needs two parts
-            terms = step(model, collate(chunk, device))
-            if not torch.isfinite(terms["total"]):
-                raise FloatingPointError(f"{variant.name}/{kind}: non-finite loss at epoch {epoch}; lower train.lr")
-            optimiser.zero_grad(set_to_none=True)
-            terms["total"].backward()
-            torch.nn.utils.clip_grad_norm_(model.parameters(), train_cfg.grad_clip)
-            optimiser.step()
-            for k, v in terms.items():
-                sums[k] = sums.get(k, 0.0) + float(v.detach()) * len(chunk)
-        losses = {k: v / len(train) for k, v in sums.items()}
-        recalibrate_batch_norm(model, train, train_cfg.batch_size, device)
+            shares = optimiser_step(net, optimiser, step, chunk, [s.n_parts for s in chunk],
+                                    lambda items: collate(items, device), weights, train_cfg.grad_clip, ctx,
+                                    accumulation, label=f"{variant.name}/{kind} epoch {epoch}")
+            for k, v in shares.items():
+                sums[k] = sums.get(k, 0.0) + v * len(chunk)
+        losses = {k: v / len(train) for k, v in _sum_over_ranks(sums, ctx, device).items()}
+        recalibrate_batch_norm(model, train, train_cfg.batch_size, device, ctx)
         if val:
-            losses.update({f"val_{k}": v for k, v in _mean_losses(model, step, val, train_cfg.batch_size, device).items()})
+            val_losses = _mean_losses(model, step, val, train_cfg.batch_size, device, ctx)
+            losses.update({f"val_{k}": v for k, v in val_losses.items()})
         rows += [{"variant": variant.name, "model": kind, "epoch": epoch, "component": k, "value": v} for k, v in losses.items()]
         bar.set_postfix(loss=f"{losses['total']:.4f}", val=f"{losses.get('val_total', math.nan):.4f}")
-        _atomic_save({"spec": spec, "model_state": model.state_dict(), "optimizer_state": optimiser.state_dict(),
-                      "epoch": epoch, "curve": rows, "rng": torch.get_rng_state()}, last_path)
-    _atomic_save({"spec": spec, "model_state": model.state_dict(), "epochs": epochs}, final_path)
-    schema.write_table(pd.DataFrame(rows, columns=schema.TRAINING_CURVE.names), curve_path, schema.TRAINING_CURVE)
+        if ctx.is_main:
+            _atomic_save({"spec": spec, "model_state": model.state_dict(), "optimizer_state": optimiser.state_dict(),
+                          "epoch": epoch, "curve": rows, "rng": torch.get_rng_state()}, last_path)
+    if ctx.is_main:
+        _atomic_save({"spec": spec, "model_state": model.state_dict(), "epochs": epochs}, final_path)
+        schema.write_table(pd.DataFrame(rows, columns=schema.TRAINING_CURVE.names), curve_path, schema.TRAINING_CURVE)
     return final_path
-
-

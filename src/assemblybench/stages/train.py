@@ -1,4 +1,7 @@
-"""Entry point of the train stage: the order model and/or the trajectory model of one variant."""
+"""Entry point of the train stage: the order model and/or the trajectory model of one variant.
+
+Started by torchrun (``train.distributed.enabled``), every process runs this
+entry point and joins one data-parallel job."""
 
 from __future__ import annotations
 
@@ -6,8 +9,9 @@ import logging
 
 from ..io.dataset import Dataset
 from ..models.config import ModelConfig, TrainConfig, load_variant
+from ..distributed import DistributedConfig, session
 from ..models.data import load_samples
-from ..train import fit
+from ..train import fit, resolve_device
 from ._common_ml import add_common, read_config, set_threads, setup_logging
 
 log = logging.getLogger(__name__)
@@ -20,7 +24,9 @@ def run_train(args) -> None:
     seed = int(config.get("seed", 0))
     variant = load_variant(args.variants, args.variant)
     model_cfg = ModelConfig.from_dict(config.get("model"))
-    train_cfg = TrainConfig.from_dict(config.get("train"), seed=seed)
+    train_section = dict(config.get("train") or {})
+    parallel = DistributedConfig.from_dict(train_section.pop("distributed", None))  # how, not what, it trains
+    train_cfg = TrainConfig.from_dict(train_section, seed=seed)
     cached_mask = int((config.get("features") or {}).get("mask_steps", 2))
     if variant.mask_steps not in (0, cached_mask):
         raise ValueError(f"{args.variants}: variant {variant.name!r} masks up to {variant.mask_steps} diagrams but the "
@@ -30,9 +36,13 @@ def run_train(args) -> None:
     train = load_samples(dataset, args.features, "train", train_cfg.n_points, seed, masked)
     val = load_samples(dataset, args.features, "val", train_cfg.n_points, seed, masked)
     kinds = ["order", "trajectory"] if args.model == "all" else [args.model]
-    for kind in kinds:
-        path = fit(kind, variant, model_cfg, train_cfg, train, val, args.out)
-        log.info("%s: %s model -> %s (%d train, %d val assemblies)", variant.name, kind, path, len(train), len(val))
+    with session(parallel, resolve_device(train_cfg.device)) as (ctx, device):
+        for kind in kinds:
+            path = fit(kind, variant, model_cfg, train_cfg, train, val, args.out, ctx=ctx,
+                       accumulation=parallel.accumulation, device=device)
+            if ctx.is_main:
+                log.info("%s: %s model -> %s (%d train, %d val assemblies, %d process(es))", variant.name, kind, path,
+                         len(train), len(val), ctx.world_size)
 
 
 def register(subparsers) -> None:
