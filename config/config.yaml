@@ -18,6 +18,10 @@ dataset:
 
 bench:
   dataset_assemblies: 12
+  render_diagrams: 16       # diagrams timed per output size
+  render_sizes: [224, 512]
+  rollouts_single: 2       # rollouts timed one after another, per scene
+  rollouts_batch: 4        # worlds timed in one Newton model, per scene
 
 metrics:
   split: test
@@ -81,6 +85,11 @@ sim:
   split: test
   chunk_assemblies: 2
   workers: 2
+
+sim_experiments:      # friction ablation and physics post-processing (appendix)
+  offset_fraction: 0.005   # sideways start offset of the perturbed replay, share of the assembly size
+  postprocess_variant: assemblydyno
+  postprocess_setting: gt_order
 
 report:
   qualitative_variant: assemblydyno

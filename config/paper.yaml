@@ -16,6 +16,10 @@ dataset:
 
 bench:
   dataset_assemblies: 50
+  render_diagrams: 64       # diagrams timed per output size
+  render_sizes: [224, 512]
+  rollouts_single: 4       # rollouts timed one after another, per scene
+  rollouts_batch: 64       # worlds timed in one Newton model, per scene
 
 metrics:
   split: test
@@ -79,6 +83,11 @@ sim:
   split: test
   chunk_assemblies: 64
   workers: 1
+
+sim_experiments:      # friction ablation and physics post-processing (appendix)
+  offset_fraction: 0.005   # sideways start offset of the perturbed replay, share of the assembly size
+  postprocess_variant: assemblydyno
+  postprocess_setting: gt_order
 
 report:
   qualitative_variant: assemblydyno

@@ -111,10 +111,10 @@ def test_postprocess_rows_and_point_shift():
         return pd.DataFrame([{"metric": m, "value": v, "assembly_id": None, "part_id": None, "step": None, "k": None,
                               "category": None} for m, v in (("pa", pa), ("sr", sr), ("n_assemblies", 2), ("n_parts", 8))])
 
-    table = postprocess_rows(agg(0.75, 0.5), agg(0.5, 0.0), 2, 0.01)
+    table = postprocess_rows(agg(0.75, 0.5), agg(0.5, 0.0), 2, 0.01, n_failed_assemblies=1)
     values = dict(zip(table.metric, table.value))
     assert (values["pa_before"], values["pa_after"], values["sr_before"], values["sr_after"]) == (0.75, 0.5, 0.5, 0.0)
-    assert values["moved_share"] == 0.25
+    assert values["moved_share"] == 0.25 and values["failed_share"] == 0.5
     points = np.array([[[1.0, 0, 0], [-1.0, 0, 0]]])
     a = np.array([[1.0, 0, 0, 0, 0, 0, 0]])
     b = np.array([[1.0, 0, 0, 0, 0.0, 0.3, 0.4]])  # 0.5 m
@@ -212,7 +212,7 @@ def test_postprocess_pushes_a_peg_out_of_the_block(peg_dataset, tmp_path):
     values = dict(zip(table.metric, table.value))
     assert values["pa_before"] == values["pa_after"] == 0.5  # the block is right, the peg is wrong either way
     assert values["sr_before"] == values["sr_after"] == 0.0
-    assert values["moved_share"] > 0  # the overlap was pushed apart
+    assert values["moved_share"] > 0 and values["failed_share"] == 0.0  # the overlap was pushed apart
     assert len(poses) == 2 and set(poses.k) == {11}
     with pytest.raises(ValueError, match="no predictions of w/gt_order"):
         postprocess_table(root, pd.DataFrame(rows), "w", "gt_order", SimConfig(device="cpu"), MetricsConfig(split=None), 0)

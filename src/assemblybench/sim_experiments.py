@@ -191,9 +191,11 @@ def postprocess_final_poses(meshes: list, final_poses: np.ndarray, scale: float,
     return out
 
 
-def postprocess_rows(before: pd.DataFrame, after: pd.DataFrame, n_moved_parts: int, mean_shift: float) -> pd.DataFrame:
+def postprocess_rows(before: pd.DataFrame, after: pd.DataFrame, n_moved_parts: int, mean_shift: float,
+                     n_failed_assemblies: int = 0) -> pd.DataFrame:
     """(metric, value, n) rows: pa/sr before and after from two METRICS tables (static metrics),
-    plus the share of parts the post-processing moved and their mean shift (normalised units)."""
+    the share of parts the post-processing moved, their mean point shift (normalised units) and
+    the share of assemblies whose post-processing blew up (their parts count as wrong after)."""
     n_asm = int(aggregate_value(before, "n_assemblies"))
     n_parts = int(aggregate_value(before, "n_parts"))
     rows = [
@@ -203,5 +205,6 @@ def postprocess_rows(before: pd.DataFrame, after: pd.DataFrame, n_moved_parts: i
         {"metric": "sr_after", "value": aggregate_value(after, "sr"), "n": n_asm},
         {"metric": "moved_share", "value": n_moved_parts / n_parts if n_parts else float("nan"), "n": n_parts},
         {"metric": "mean_shift_moved", "value": mean_shift, "n": n_moved_parts},
+        {"metric": "failed_share", "value": n_failed_assemblies / n_asm if n_asm else float("nan"), "n": n_asm},
     ]
     return pd.DataFrame(rows, columns=EXPERIMENT_METRICS.names)

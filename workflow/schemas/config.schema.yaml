@@ -82,6 +82,26 @@ properties:
         minimum: 1
         default: 12
         description: Fresh assemblies generated and planned to measure throughput.
+      render_diagrams:
+        type: integer
+        minimum: 1
+        default: 16
+        description: Diagrams rendered (and timed) per output size by bench_render.
+      render_sizes:
+        type: array
+        items: {type: integer, minimum: 16}
+        default: [224, 512]
+        description: Output sizes (pixels) timed by bench_render.
+      rollouts_single:
+        type: integer
+        minimum: 1
+        default: 2
+        description: Rollouts timed one after another, per scene, by bench_rollouts.
+      rollouts_batch:
+        type: integer
+        minimum: 1
+        default: 4
+        description: Worlds of one Newton model timed together, per scene, by bench_rollouts.
 
   metrics:
     type: object
@@ -276,6 +296,27 @@ properties:
       split: {type: ["string", "null"], default: test, description: "Split whose true trajectories simulate-gt replays; null for every assembly."}
       chunk_assemblies: {type: integer, minimum: 1, default: 4, description: "Assemblies per cached chunk of the simulate stage (resumability)."}
       workers: {type: integer, minimum: 1, default: 1, description: "Processes of the simulate stage (one chunk each)."}
+
+  sim_experiments:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: The simulator experiments of the appendix (friction ablation, physics post-processing of final poses).
+    properties:
+      offset_fraction:
+        type: number
+        minimum: 0
+        default: 0.005
+        description: Sideways offset of every moving part's start in the perturbed friction replay, as a share of the assembly's size; it decays linearly to 0 at the final pose.
+      postprocess_variant:
+        type: string
+        default: assemblydyno
+        description: Variant whose predicted final poses are post-processed (not in the variants table -> reported as not run).
+      postprocess_setting:
+        type: string
+        enum: [standard, gt_order]
+        default: gt_order
+        description: Setting of the post-processed predictions.
 
   report:
     type: object

@@ -166,11 +166,15 @@ def run_friction_table(args) -> int:
 # ---------------------------------------------------------------- physics post-processing
 
 
-def _resolve_job(job) -> np.ndarray:
+def _resolve_job(job) -> tuple[np.ndarray, str | None]:
+    """Post-processed (N, 7) final poses of one assembly, or NaN poses and the reason it failed."""
     root, aid, part_ids, final, scale, config = job
     record = Dataset(root).load(aid)
     meshes = dict(zip(record.part_ids, record.meshes))
-    return postprocess_final_poses([meshes[p] for p in part_ids], final, scale, config)
+    try:
+        return postprocess_final_poses([meshes[p] for p in part_ids], final, scale, config), None
+    except FloatingPointError as err:  # the simulator blew up: the parts have no post-processed place
+        return np.full_like(np.asarray(final, float), np.nan), f"{aid}: {err}"
 
 
 def mean_point_shift(points: np.ndarray, before: np.ndarray, after: np.ndarray, scale: float) -> np.ndarray:
@@ -215,9 +219,12 @@ def postprocess_table(dataset_root: str | Path, predictions: pd.DataFrame, varia
             resolved.append(_resolve_job(job))
             bar.update(1)
     bar.close()
+    reasons = [reason for _, reason in resolved if reason is not None]
+    for reason in reasons:
+        log.warning("post-processing failed, its parts count as wrong after: %s", reason)
     before, after, shifts, pose_rows = [], [], [], []
     T = None
-    for (gt, poses, steps), final in zip(inputs, resolved):
+    for (gt, poses, steps), (final, _) in zip(inputs, resolved):
         T = poses.shape[1]
         moved = poses.copy()
         moved[:, -1] = final
@@ -225,7 +232,7 @@ def postprocess_table(dataset_root: str | Path, predictions: pd.DataFrame, varia
         before.append(evaluate_assembly(gt, poses, pred_steps, cfg))
         after.append(evaluate_assembly(gt, moved, pred_steps, cfg))
         have = np.isfinite(final).all(axis=1)
-        shifts.append(mean_point_shift(gt.points[have], poses[have, -1], final[have], gt.scale))
+        shifts.append(mean_point_shift(gt.points[have], poses[have, -1], final[have], gt.scale) if have.any() else np.zeros(0))
         for i in np.flatnonzero(have):
             pose_rows.append({"variant": f"{variant}_postprocessed", "setting": setting, "assembly_id": gt.assembly_id,
                               "step": int(steps[i]), "k": T - 1, "part_id": gt.part_ids[i],
@@ -233,7 +240,8 @@ def postprocess_table(dataset_root: str | Path, predictions: pd.DataFrame, varia
     shift = np.concatenate(shifts) if shifts else np.zeros(0)
     moved_parts = shift > moved_tolerance
     table = postprocess_rows(metric_rows(before, cfg, variant, setting, seed), metric_rows(after, cfg, variant, setting, seed),
-                             int(moved_parts.sum()), float(shift[moved_parts].mean()) if moved_parts.any() else 0.0)
+                             int(moved_parts.sum()), float(shift[moved_parts].mean()) if moved_parts.any() else 0.0,
+                             len(reasons))
     return table, pd.DataFrame(pose_rows, columns=schema.PREDICTIONS.names)
 
 
