@@ -157,7 +157,8 @@ def plan_motion(scene: MeshScene, start: np.ndarray, goal: np.ndarray, lo: np.nd
         bounds.setLow(i, float(lo[i]))
         bounds.setHigh(i, float(hi[i]))
     space.setBounds(bounds)
-    space.setSubspaceWeight(1, float(radius))  # d = |dt| + r * angle
+    # OMPL's SO(3) distance is acos|q_a . q_b|, half the rotation angle: weight 2r gives d = |dt| + r * angle
+    space.setSubspaceWeight(1, 2.0 * float(radius))
     setup = og.SimpleSetup(space)
     n_checks_before = scene.n_checks
 
