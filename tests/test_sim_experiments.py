@@ -216,3 +216,28 @@ def test_postprocess_pushes_a_peg_out_of_the_block(peg_dataset, tmp_path):
     assert len(poses) == 2 and set(poses.k) == {11}
     with pytest.raises(ValueError, match="no predictions of w/gt_order"):
         postprocess_table(root, pd.DataFrame(rows), "w", "gt_order", SimConfig(device="cpu"), MetricsConfig(split=None), 0)
+
+
+# ---------------------------------------------------------------- benches
+
+
+def test_bench_scene_of_the_dataset_is_its_insertion_step(peg_dataset):
+    from assemblybench.stages.bench import dataset_bench_scene
+
+    root, traj = peg_dataset
+    name, task = dataset_bench_scene(str(root), None)
+    assert name == "pegs_0_step1" and len(task.fixed_meshes) == 1
+    np.testing.assert_allclose(task.trajectory, traj["peg"])
+    with pytest.raises(ValueError, match="no assemblies in split"):
+        dataset_bench_scene(str(root), "train")
+
+
+def test_bench_render_writes_a_rate_per_size(tmp_path):
+    from assemblybench.stages.bench import run_render
+
+    out = tmp_path / "render.md"
+    run_render(argparse.Namespace(config=json.dumps({"bench": {"render_sizes": [64, 96], "render_diagrams": 2}}), out=str(out)))
+    table = pd.read_csv(tmp_path / "render.csv")
+    rates = dict(zip(table.metric, table.value))
+    assert float(rates["diagrams per second, 64 px"]) > 0 and float(rates["diagrams per second, 96 px"]) > 0
+    assert "512 px" not in out.read_text()
