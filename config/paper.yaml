@@ -173,3 +173,4 @@ classical:            # RRT / RRT-Connect from predicted final poses (appendix);
   bounds_margin_rel: 1.0
   resolution_rel: 0.01
   run_on_invalid_goal: false
+  move_start_out: true

@@ -19,6 +19,7 @@ from assemblybench.baselines.classical import (  # noqa: E402
     ClassicalConfig,
     StepProblem,
     assembly_problems,
+    free_start,
     ours_success,
     plan_motion,
     select_steps,
@@ -76,6 +77,20 @@ def test_scene_clearance_and_overlap(block_model):
     assert clear.in_collision(lying)
     # nothing fixed: nothing to hit
     assert not MeshScene([], bvh_model(peg(0.01))).in_collision(GOAL)
+
+
+def test_free_start_pulls_back_along_the_approach(block_model):
+    scene = MeshScene([(block_model, IDENTITY)], bvh_model(peg(PEG_R)))
+    assert free_start(scene, START, GOAL, 0.04) == (pytest.approx(START), False)
+    # a start 1 mm into the hole's wall, approaching sideways (+x): 0.25 x 4 cm leaves the peg inside the
+    # block (x = 13.5 mm), 0.5 x 4 cm takes it clear of the block's side at x = 20 mm (x = 23.5 mm)
+    pose, moved = free_start(scene, GOAL + SIDEWAYS, GOAL, 0.04)
+    assert moved
+    np.testing.assert_allclose(pose, GOAL + SIDEWAYS + [0, 0, 0, 0, 0.02, 0, 0], atol=1e-12)
+    # nowhere free along the way (the peg is 1 mm too wide for the hole, approach straight down): unchanged
+    wide = MeshScene([(block_model, IDENTITY)], bvh_model(peg(HOLE_R + 0.001)))
+    pose, moved = free_start(wide, GOAL + [0, 0, 0, 0, 0, 0, 1e-3], GOAL, 0.001)
+    assert not moved
 
 
 def test_translation_bounds_by_longest_side():

@@ -461,3 +461,4 @@ properties:
       bounds_margin_rel: {type: number, minimum: 0, default: 1.0, description: "Translation bounds = the scene's bounding box enlarged by this x its longest side on every side."}
       resolution_rel: {type: number, exclusiveMinimum: 0, default: 0.01, description: "Motion-check spacing, fraction of the moving part's longest side (metric |dt| + radius x angle)."}
       run_on_invalid_goal: {type: boolean, default: false, description: "Also run the planners when the predicted goal is in collision (no exact path can exist; RRT then searches until the largest limit)."}
+      move_start_out: {type: boolean, default: true, description: "A predicted start (k = 0) in collision is pulled back along its approach direction by 0.25, 0.5, 1, 2 x the scene size until free, so failures are the goal's."}

@@ -14,8 +14,11 @@ Problem of one step s (setting ``gt_order``: the true part order):
   predicted poses, the moving part at start and goal) enlarged by
   ``bounds_margin_rel`` x its longest side on every side;
 * start = the predicted trajectory's k = 0 pose (the model's free start; the
-  paper plans "from a free pose"), goal = the predicted k = T-1 pose, exactly
-  as predicted;
+  paper plans "from a free pose"). Where that pose hits a fixed part and
+  ``move_start_out`` is on, it is pulled back along its approach direction
+  (k = 0 minus k = T-1) by 0.25, 0.5, 1, 2 x the scene's longest side until it
+  is free (``start_moved``), so that a failure is the goal's, not the start's;
+* goal = the predicted k = T-1 pose, exactly as predicted;
 * validity = no triangle of the moving part intersects a fixed part's
   (``fcl_scene.MeshScene``, no tolerance: a classical planner needs a
   collision-free goal, which is what the experiment shows);
@@ -82,6 +85,7 @@ class ClassicalConfig:
     bounds_margin_rel: float = 1.0  # translation bounds: scene box enlarged by this x its longest side
     resolution_rel: float = 0.01  # motion-check spacing, fraction of the moving part's longest side
     run_on_invalid_goal: bool = False  # also run the planners when the goal is in collision
+    move_start_out: bool = True  # pull a predicted start in collision back along its approach until free
     seed: int = 0
 
     def __post_init__(self):
@@ -189,6 +193,24 @@ def translation_bounds(points: np.ndarray, margin_rel: float) -> tuple[np.ndarra
     return lo - margin, hi + margin
 
 
+def free_start(scene: MeshScene, start: np.ndarray, goal: np.ndarray, size: float,
+               factors=(0.25, 0.5, 1.0, 2.0)) -> tuple[np.ndarray, bool]:
+    """`start` if it is free, else the first free pose start + f * size * u (u = unit(start_t - goal_t), +z if
+    they coincide) over `factors`; returns (pose, moved). No free pose found: `start` unchanged, moved False."""
+    start = np.asarray(start, float)
+    if not scene.in_collision(start):
+        return start, False
+    away = start[4:7] - np.asarray(goal, float)[4:7]
+    norm = float(np.linalg.norm(away))
+    away = away / norm if norm > 1e-12 else np.array([0.0, 0.0, 1.0])
+    for f in factors:
+        moved = start.copy()
+        moved[4:7] += f * size * away
+        if not scene.in_collision(moved):
+            return moved, True
+    return start, False
+
+
 def world_vertices(mesh: trimesh.Trimesh, pose: np.ndarray) -> np.ndarray:
     M = pose_to_matrix(np.asarray(pose, float))
     return np.asarray(mesh.vertices) @ M[:3, :3].T + M[:3, 3]
@@ -234,23 +256,27 @@ def step_rows(problem: StepProblem, cfg: ClassicalConfig, models: dict | None = 
     if problem.true_goal is not None:
         true_hit = MeshScene(list(zip(fixed, problem.true_fixed_poses)), moving).in_collision(problem.true_goal)
 
-    points = [world_vertices(problem.moving_mesh, problem.start), world_vertices(problem.moving_mesh, problem.goal),
-              problem.start[None, 4:7], problem.goal[None, 4:7]]
-    points += [world_vertices(m, p) for m, p in zip(problem.fixed_meshes, problem.fixed_poses)]
-    lo, hi = translation_bounds(np.vstack(points), cfg.bounds_margin_rel)
+    scene_points = [world_vertices(problem.moving_mesh, problem.goal)]
+    scene_points += [world_vertices(m, p) for m, p in zip(problem.fixed_meshes, problem.fixed_poses)]
+    scene_points = np.vstack(scene_points)
+    start, moved = problem.start, False
+    if start_hit and cfg.move_start_out:
+        start, moved = free_start(scene, problem.start, problem.goal, float(np.max(np.ptp(scene_points, axis=0))))
+    points = np.vstack([scene_points, world_vertices(problem.moving_mesh, start), start[None, 4:7], problem.goal[None, 4:7]])
+    lo, hi = translation_bounds(points, cfg.bounds_margin_rel)
     radius = float(np.max(np.linalg.norm(np.asarray(problem.moving_mesh.vertices), axis=1)))
     segment = cfg.resolution_rel * float(np.max(problem.moving_mesh.extents))
     seed = step_seed(cfg.seed, problem.assembly_id, problem.step)
 
     base = {"assembly_id": problem.assembly_id, "step": int(problem.step), "part_id": problem.part_id,
             "goal_in_collision": bool(goal_hit), "start_in_collision": bool(start_hit),
-            "true_goal_in_collision": true_hit}
+            "true_goal_in_collision": true_hit, "start_moved": bool(moved)}
     rows = []
     for planner in cfg.planners:
         if goal_hit and not cfg.run_on_invalid_goal:
             outcome = PlanOutcome(solved=False, time_s=float("nan"), status=GOAL_NOT_RUN, n_checks=0)
         else:
-            outcome = plan_motion(scene, problem.start, problem.goal, lo, hi, planner, cfg.max_time_s, seed, segment, radius)
+            outcome = plan_motion(scene, start, problem.goal, lo, hi, planner, cfg.max_time_s, seed, segment, radius)
         rows.append({**base, "algorithm": planner, "solved": outcome.solved, "time_s": outcome.time_s,
                      "status": outcome.status, "n_checks": int(outcome.n_checks)})
     return rows
@@ -259,7 +285,7 @@ def step_rows(problem: StepProblem, cfg: ClassicalConfig, models: dict | None = 
 def invalid_rows(assembly_id: str, step: int, part_id: str, reason: str, cfg: ClassicalConfig) -> list[dict]:
     """Rows of a step that cannot be planned (bad prediction): unsolved, with the reason as status."""
     return [{"assembly_id": assembly_id, "step": int(step), "part_id": part_id, "goal_in_collision": None,
-             "start_in_collision": None, "true_goal_in_collision": None, "algorithm": planner, "solved": False,
+             "start_in_collision": None, "true_goal_in_collision": None, "start_moved": False, "algorithm": planner, "solved": False,
              "time_s": float("nan"), "status": f"invalid prediction: {reason}", "n_checks": 0} for planner in cfg.planners]
 
 
@@ -352,7 +378,7 @@ def planner_failures(rejects_path) -> int:
 
 
 STEP_COLUMNS = ["assembly_id", "step", "part_id", "algorithm", "solved", "time_s", "goal_in_collision",
-                "start_in_collision", "true_goal_in_collision", "status", "n_checks"]
+                "start_in_collision", "true_goal_in_collision", "start_moved", "status", "n_checks"]
 
 
 # ---------------------------------------------------------------- which steps, and the success table
@@ -397,5 +423,5 @@ def ours_success(plan_times_s: np.ndarray, n_failed: int, time_limits_s) -> pd.D
     return pd.DataFrame(rows, columns=["algorithm", "time_limit_s", "success_rate", "n"])
 
 
-__all__ = ["ClassicalConfig", "assembly_problems", "evaluate_classical", "PlanOutcome", "StepProblem", "plan_motion", "step_rows", "invalid_rows", "select_steps",
+__all__ = ["ClassicalConfig", "assembly_problems", "evaluate_classical", "PlanOutcome", "StepProblem", "plan_motion", "step_rows", "invalid_rows", "select_steps", "free_start",
            "success_table", "ours_success", "translation_bounds", "step_seed", "RRT", "RRT_CONNECT", "OURS"]

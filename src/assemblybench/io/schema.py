@@ -294,6 +294,8 @@ CLASSICAL_STEPS = pa.schema(
         pa.field("start_in_collision", pa.bool_(), nullable=True),
         # the dataset's assembled pose among the earlier parts' assembled poses hits (CAD contact)
         pa.field("true_goal_in_collision", pa.bool_(), nullable=True),
+        # the predicted start hit a fixed part and was pulled back along its approach until free
+        pa.field("start_moved", pa.bool_(), nullable=False),
         pa.field("status", pa.string(), nullable=False),  # OMPL's planner status, or why it was not run
         pa.field("n_checks", pa.int64(), nullable=False),  # state validity checks
     ]
