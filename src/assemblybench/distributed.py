@@ -163,10 +163,24 @@ def shard(n_items: int, ctx: Context) -> list[int]:
 
 # ---------------------------------------------------------------- batch norm across ranks
 
-def _all_reduce_sum(x: torch.Tensor) -> torch.Tensor:
-    from torch.distributed.nn.functional import all_reduce  # differentiable: backward all-reduces the gradient
+class _AllReduceSum(torch.autograd.Function):
+    """Sum over ranks whose backward sums the gradients over ranks (the adjoint of a sum)."""
 
-    return all_reduce(x, op=dist.ReduceOp.SUM)
+    @staticmethod
+    def forward(ctx, x):
+        x = x.clone()
+        dist.all_reduce(x, op=dist.ReduceOp.SUM)
+        return x
+
+    @staticmethod
+    def backward(ctx, grad):
+        grad = grad.clone()
+        dist.all_reduce(grad, op=dist.ReduceOp.SUM)
+        return grad
+
+
+def _all_reduce_sum(x: torch.Tensor) -> torch.Tensor:
+    return _AllReduceSum.apply(x)
 
 
 class SyncedBatchNorm1d(nn.BatchNorm1d):
@@ -182,7 +196,7 @@ class SyncedBatchNorm1d(nn.BatchNorm1d):
     synced: bool = False
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        if not (self.synced and self.training and dist.is_initialized() and dist.get_world_size() > 1):
+        if not (self.synced and self.training and dist.is_initialized()):
             return super().forward(x)
         if x.dim() != 2:
             raise ValueError(f"SyncedBatchNorm1d takes (M, C) inputs, got {tuple(x.shape)}")
@@ -221,3 +235,8 @@ def all_reduce_sum_(x: torch.Tensor, ctx: Context) -> torch.Tensor:
     if ctx.active:
         dist.all_reduce(x, op=dist.ReduceOp.SUM)
     return x
+
+
+def barrier(ctx: Context) -> None:
+    if ctx.active:
+        dist.barrier()

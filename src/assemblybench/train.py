@@ -190,7 +190,7 @@ def _atomic_save(obj, path: Path) -> None:
 def _sum_over_ranks(values: dict[str, float], ctx: Context, device) -> dict[str, float]:
     if not ctx.active:
         return values
-    names = sorted(values)
+    names = list(values)  # the same order on every rank
     total = distributed.all_reduce_sum_(torch.tensor([values[k] for k in names], dtype=torch.float64, device=device), ctx)
     return dict(zip(names, total.tolist()))
 
@@ -323,4 +323,5 @@ def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainCon
     if ctx.is_main:
         _atomic_save({"spec": spec, "model_state": model.state_dict(), "epochs": epochs}, final_path)
         schema.write_table(pd.DataFrame(rows, columns=schema.TRAINING_CURVE.names), curve_path, schema.TRAINING_CURVE)
+    distributed.barrier(ctx)  # no rank goes on (to a resumed run, say) before rank 0's files are written
     return final_path
