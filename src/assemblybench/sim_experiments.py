@@ -19,7 +19,7 @@ whose approach was a clean line now press sideways against rims and hole
 walls: without friction they slide along them, with friction they may stick.
 
 Physics post-processing ("Physics-aware or physics-in-the-loop?"): every
-predicted final pose is handed to ``postprocess.resolve_interpenetrations`` and
+predicted final pose is handed to ``sim.postprocess.resolve_interpenetrations`` and
 the static PA / SR are measured before and after.
 """
 
