@@ -136,6 +136,11 @@ train:
   n_points: 64
   loss_points: 32
   device: auto
+  distributed:          # data parallel over GPUs with torchrun (results equal one process's)
+    enabled: false
+    nproc: 2            # processes = GPUs per training job
+    backend: auto       # nccl on CUDA, gloo on CPU
+    accumulation: 1     # micro-steps per optimiser step
 
 planner:                # assembly-by-disassembly planner; lengths relative to the assembly size L
   contact_margin_rel: 1.0e-3    # tolerance above each part pair's assembled-pose penetration

@@ -134,6 +134,11 @@ train:
   n_points: 1000
   loss_points: 256
   device: auto
+  distributed:          # enabled: true trains each model on nproc GPUs (torchrun); batch_size stays 64
+    enabled: false
+    nproc: 4
+    backend: auto
+    accumulation: 1
 
 planner:                # assembly-by-disassembly planner; lengths relative to the assembly size L
   contact_margin_rel: 1.0e-3

@@ -1,4 +1,6 @@
 # A Slurm cluster through snakemake-executor-plugin-slurm.
+# Training jobs carry gres = gpu:<GPUs> from their rule (train.distributed.nproc
+# when train.distributed.enabled, else 1), which the executor passes as --gres.
 executor: slurm
 jobs: 64
 latency-wait: 60
@@ -10,9 +12,13 @@ default-resources:
   mem_mb: 8000
   cpus_per_task: 2
 set-resources:
+  train_order:
+    slurm_partition: gpu
+    runtime: 720
+    mem_mb: 32000
+    cpus_per_task: 8
   train_variant:
     slurm_partition: gpu
-    slurm_extra: "'--gres=gpu:1'"
     runtime: 720
     mem_mb: 32000
     cpus_per_task: 8

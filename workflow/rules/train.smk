@@ -1,5 +1,12 @@
 # One order model per distinct (model, modalities, masking), shared by the variants that
 # agree on them, and one trajectory model per row of config/variants.tsv.
+# train.distributed.enabled: each job runs data-parallel under torchrun on nproc GPUs
+# (resources gpus = nproc; the Slurm profile's executor turns gres into --gres=gpu:nproc).
+
+_PARALLEL = {"enabled": False, "nproc": 2, **(config.get("train", {}).get("distributed") or {})}
+TRAIN_GPUS = int(_PARALLEL["nproc"]) if _PARALLEL["enabled"] else 1
+TRAIN_LAUNCH = (f"torchrun --standalone --nproc_per_node {TRAIN_GPUS} --no-python assemblybench"
+                if _PARALLEL["enabled"] else "assemblybench")
 
 
 wildcard_constraints:
@@ -27,8 +34,11 @@ rule train_order:
         dataset=DATASET,
         out=lambda wildcards, output: os.path.dirname(output.model),
     threads: 1
+    resources:
+        gpus=TRAIN_GPUS,
+        gres=f"gpu:{TRAIN_GPUS}",
     shell:
-        "assemblybench train --model order --variant {params.variant} --features {params.features} "
+        "{TRAIN_LAUNCH} train --model order --variant {params.variant} --features {params.features} "
         "--dataset {params.dataset} --out {params.out} --config {params.config:q} --variants {params.variants} "
         "--threads {threads} --log {log}"
 
@@ -53,7 +63,10 @@ rule train_variant:
         dataset=DATASET,
         out=lambda wildcards, output: os.path.dirname(output.model),
     threads: 1
+    resources:
+        gpus=TRAIN_GPUS,
+        gres=f"gpu:{TRAIN_GPUS}",
     shell:
-        "assemblybench train --model trajectory --variant {wildcards.variant} --features {params.features} "
+        "{TRAIN_LAUNCH} train --model trajectory --variant {wildcards.variant} --features {params.features} "
         "--dataset {params.dataset} --out {params.out} --config {params.config:q} --variants {params.variants} "
         "--threads {threads} --log {log}"

@@ -393,6 +393,16 @@ properties:
       n_points: {type: integer, minimum: 8, default: 64, description: "Points per part fed to PointNet (a seeded subset of the dataset's)."}
       loss_points: {type: integer, minimum: 4, default: 32, description: "Points per part in the chamfer losses (the first of the n_points subset)."}
       device: {type: string, default: auto, description: "auto (cuda if available, else cpu), cpu, cuda or cuda:<i>; also used by the features and predict stages."}
+      distributed:
+        type: object
+        default: {}
+        description: Data-parallel training (torch.distributed DDP). Each optimiser step still sees batch_size assemblies, dealt to the processes; batch norm is synced and losses weighted, so the weights equal one process's up to floating-point noise.
+        additionalProperties: false
+        properties:
+          enabled: {type: boolean, default: false, description: "Launch train_order/train_variant with torchrun --standalone --nproc_per_node nproc, asking for resources gpus = nproc (Slurm: --gres=gpu:nproc)."}
+          nproc: {type: integer, minimum: 1, default: 2, description: "Processes per training job, one GPU each."}
+          backend: {type: string, enum: [auto, nccl, gloo], default: auto, description: "auto: nccl on CUDA, gloo on CPU."}
+          accumulation: {type: integer, minimum: 1, default: 1, description: "Micro-steps per optimiser step (per-process micro-batch = batch_size / (nproc x accumulation)); lowers memory. Batch-norm statistics are then taken per micro-step, so results depend on it (not on nproc)."}
 
   planner:
     type: object
