@@ -117,11 +117,13 @@ def test_evaluate_stage_end_to_end(tables):
     # simulated: base off by 5 mm = 0.01 normalised -> CD = 2e-4 at every frame
     assert per_part(m, "standard", "acd", "A", "base") == pytest.approx(2e-4)
     assert per_part(m, "standard", "fcd", "A", "bolt2") == pytest.approx(0.0, abs=1e-12)
-    assert per_part(m, "standard", "fcd", "A", "bolt1") == np.inf
+    # bolt1's rollout blew up: scored on its executed poses (exact here), counted as failed
+    assert per_part(m, "standard", "fcd", "A", "bolt1") == pytest.approx(0.0, abs=1e-12)
+    assert per_part(m, "standard", "sim_part_correct", "A", "bolt1") == 0.0
     assert agg(m, "standard", "sim_pa", assembly_id="A") == pytest.approx(2 / 3)
     assert agg(m, "standard", "sim_pa") == pytest.approx(1 / 3) and agg(m, "standard", "sim_sr") == 0.0
-    # FCD over the 5 parts: [0, 2e-4, inf, inf, inf]
-    assert agg(m, "standard", "fcd_q25") == pytest.approx(2e-4) and agg(m, "standard", "fcd_q50") == np.inf
+    # FCD over the 5 parts: [0, 0, 2e-4, inf, inf] (B has no rollouts)
+    assert agg(m, "standard", "fcd_q25") == pytest.approx(0.0, abs=1e-12) and agg(m, "standard", "fcd_q50") == pytest.approx(2e-4)
     assert agg(m, "standard", "n_failed_rollouts") == 3
     assert agg(m, "standard", "pa", category="translational") == 1.0
     assert agg(m, "standard", "pa", category="insertion") == 0.0

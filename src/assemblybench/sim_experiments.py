@@ -134,17 +134,21 @@ def stuck_shares(metrics: pd.DataFrame, threshold: float) -> dict[str, tuple[flo
     """{"insertion": (share, n), "all": (share, n)} of moved true parts ending stuck.
 
     `metrics`: METRICS rows of one simulated replay (per-part ``fcd`` rows with
-    the true step and category). A part is stuck when fcd > threshold (a
-    failed rollout has fcd = +inf and counts as stuck); the base part (step 0)
-    is not simulated and left out. NaN share when there is no such part.
+    the true step and category). A part is stuck when fcd > threshold or its
+    rollout failed (a ``sim_part_correct`` row of 0 with a small fcd: a flagged
+    blow-up; no usable poses give fcd = +inf); the base part (step 0) is not
+    simulated and left out. NaN share when there is no such part.
     """
-    fcd = metrics[(metrics.metric == "fcd") & metrics.part_id.notna()]
+    parts = metrics[metrics.part_id.notna()]
+    fcd = parts[parts.metric == "fcd"]
     if fcd.empty:
         raise ValueError("METRICS rows have no per-part fcd: evaluate them with rollouts")
+    correct = parts[parts.metric == "sim_part_correct"].set_index(["assembly_id", "part_id"]).value
     moved = fcd[fcd.step.astype(int) > 0]
     out = {}
     for name, rows in (("insertion", moved[moved.category.isin(INSERTION_CATEGORIES)]), ("all", moved)):
-        stuck = rows.value.to_numpy(float) > threshold
+        failed = np.array([correct.get((a, p), 1.0) < 0.5 for a, p in zip(rows.assembly_id, rows.part_id)], bool)
+        stuck = (rows.value.to_numpy(float) > threshold) | failed
         out[name] = (float(stuck.mean()) if len(rows) else float("nan"), int(len(rows)))
     return out
 

@@ -75,7 +75,12 @@ class AssemblyResult:
     acd: np.ndarray | None = None  # (N,) +inf for failed rollouts
     fcd: np.ndarray | None = None
     trans_err_sim: np.ndarray | None = None
-    sim_failed: np.ndarray | None = None  # (N,) bool
+    sim_failed: np.ndarray | None = None  # (N,) bool: blown up or missing, counts as wrong
+
+    @property
+    def sim_fcd(self) -> np.ndarray:
+        """FCD for deciding simulated correctness: +inf where the rollout failed."""
+        return np.where(self.sim_failed, np.inf, self.fcd)
 
 
 def evaluate_assembly(gt: GroundTruth, pred_trajectories: np.ndarray, pred_steps: np.ndarray | None, cfg: MetricsConfig, executed: np.ndarray | None = None, executed_failed: np.ndarray | None = None) -> AssemblyResult:
@@ -84,7 +89,9 @@ def evaluate_assembly(gt: GroundTruth, pred_trajectories: np.ndarray, pred_steps
     pred_trajectories (N, T, 7) in true step order, NaN rows for parts with no
     prediction; pred_steps (N,) predicted step of each part (NaN if missing;
     None in the gt_order setting); executed (N, T, 7) rollout poses and
-    executed_failed (N,) parts whose rollout blew up or is missing.
+    executed_failed (N,) parts whose rollout blew up or is missing: they count as
+    wrong in simulated PA/SR; their ACD/FCD are computed on the executed poses
+    when those are finite (+inf otherwise).
     """
     n, T = gt.trajectories.shape[:2]
     if pred_trajectories.shape != (n, T, 7):
@@ -103,13 +110,16 @@ def evaluate_assembly(gt: GroundTruth, pred_trajectories: np.ndarray, pred_steps
 
     if executed is not None:
         ex = norm.trajectories[2]
-        failed = np.asarray(executed_failed, bool) | ~np.isfinite(ex).all(axis=(1, 2))
-        ex_final = np.where(failed[:, None], np.nan, ex[:, -1])
+        # no usable poses: ACD = FCD = inf; flagged (blown up) but finite: scored on
+        # the poses the simulator produced, and counted as failed all the same
+        unusable = ~np.isfinite(ex).all(axis=(1, 2))
+        failed = np.asarray(executed_failed, bool) | unusable
+        ex_final = np.where(unusable[:, None], np.nan, ex[:, -1])
         _, sim_partner = match_identical_parts(P, ex_final, G[:, -1], groups, cfg.match_clamp)
-        C = trajectory_chamfers(P, ex, G, sim_partner, failed)
+        C = trajectory_chamfers(P, ex, G, sim_partner, unusable)
         result.acd, result.fcd = average_chamfer(C), final_chamfer(C)
         err = translation_errors(ex, G, sim_partner)
-        err[failed] = np.nan
+        err[unusable] = np.nan
         result.trans_err_sim, result.sim_failed = err, failed
     return result
 
@@ -135,10 +145,10 @@ def metric_rows(results: list[AssemblyResult], cfg: MetricsConfig, variant: str,
             if r.pred_steps is not None:
                 rows.append(_row("pred_step", r.pred_steps[i], **keys))
             if simulated:
-                rows += [_row("acd", r.acd[i], **keys), _row("fcd", r.fcd[i], **keys), _row("sim_part_correct", r.fcd[i] <= thr, **keys)]
+                rows += [_row("acd", r.acd[i], **keys), _row("fcd", r.fcd[i], **keys), _row("sim_part_correct", r.sim_fcd[i] <= thr, **keys)]
         a = {"assembly_id": aid, "n_steps": len(r.gt.part_ids), "kd": r.kd, "scd": r.scd, "pa": part_accuracy(r.part_cd, thr), "sr": success(r.part_cd, thr)}
         if simulated:
-            a.update(sim_pa=part_accuracy(r.fcd, thr), sim_sr=success(r.fcd, thr))
+            a.update(sim_pa=part_accuracy(r.sim_fcd, thr), sim_sr=success(r.sim_fcd, thr))
         per_asm.append(a)
     asm = pd.DataFrame(per_asm)
     asm_metrics = ["n_steps", "scd", "pa", "sr"] + (["kd"] if results[0].pred_steps is not None else []) + (["sim_pa", "sim_sr"] if simulated else [])
@@ -152,16 +162,17 @@ def metric_rows(results: list[AssemblyResult], cfg: MetricsConfig, variant: str,
     part_cd = np.concatenate([r.part_cd for r in results])
     rows += [_row("n_assemblies", len(results)), _row("n_parts", len(part_cd)), _row("n_missing_parts", np.isinf(part_cd).sum())]
     categories = np.concatenate([r.gt.categories for r in results])
-    acd = fcd = None
+    acd = fcd = sim_fcd = None
     if simulated:
         acd = np.concatenate([r.acd for r in results])
         fcd = np.concatenate([r.fcd for r in results])
+        sim_fcd = np.concatenate([r.sim_fcd for r in results])
         for name, values in (("acd", acd), ("fcd", fcd)):
             for q, v in zip(cfg.quartiles, quantiles(values, cfg.quartiles)):
                 rows.append(_row(f"{name}_q{round(q * 100)}", v))
         rows.append(_row("n_failed_rollouts", np.concatenate([r.sim_failed for r in results]).sum()))
 
-    cats = by_category(categories, acd, fcd, part_cd <= thr, fcd <= thr if simulated else None)
+    cats = by_category(categories, acd, fcd, part_cd <= thr, sim_fcd <= thr if simulated else None)
     for _, c in cats.iterrows():
         names = ["n_parts", "pa"] + (["macd", "mfcd", "sim_pa"] if simulated else [])
         rows += [_row(m, c[m], category=c.category) for m in names]

@@ -110,7 +110,9 @@ def part_trajectories(gt: GroundTruth, rows: pd.DataFrame | None, what: str, pat
 
     A part without exactly one usable trajectory of T poses keeps NaN and gets
     a failure record (REJECTS row; `stage` names the variant and setting)
-    saying why.
+    saying why. A rollout the simulator flagged as blown up keeps its executed
+    poses (so ACD/FCD say how far it went) and gets a failure record: it counts
+    as wrong (`blown_up_parts`).
     """
     n, T = gt.trajectories.shape[:2]
     poses = np.full((n, T, 7), np.nan)
@@ -144,10 +146,17 @@ def part_trajectories(gt: GroundTruth, rows: pd.DataFrame | None, what: str, pat
             fail(p, f"{what} has non-finite poses")
             continue
         if "blown_up" in r and r.blown_up.any():
-            fail(p, f"{what} blew up in the simulator")
-            continue
+            fail(p, f"{what} blew up in the simulator; scored on its executed poses, counted as failed")
         poses[i], steps[i] = pose, r.step.iloc[0]
     return poses, steps, failures
+
+
+def blown_up_parts(gt: GroundTruth, rows: pd.DataFrame | None) -> np.ndarray:
+    """(N,) parts of `gt` whose rollout rows carry the blown-up flag."""
+    if rows is None or rows.empty or "blown_up" not in rows:
+        return np.zeros(len(gt.part_ids), bool)
+    flagged = set(rows.loc[rows.blown_up, "part_id"])
+    return np.array([p in flagged for p in gt.part_ids])
 
 
 # ---------------------------------------------------------------- evaluation
@@ -178,9 +187,10 @@ def evaluate_tables(gts: list[GroundTruth], predictions: pd.DataFrame, rollouts:
             failures += fails
             executed = failed = None
             if roll_by_asm is not None:
-                executed, _, rfails = part_trajectories(gt, roll_by_asm.get(gt.assembly_id), "rollout", rollouts_path, stage)
+                rows = roll_by_asm.get(gt.assembly_id)
+                executed, _, rfails = part_trajectories(gt, rows, "rollout", rollouts_path, stage)
                 failures += rfails
-                failed = ~np.isfinite(executed).all(axis=(1, 2))
+                failed = ~np.isfinite(executed).all(axis=(1, 2)) | blown_up_parts(gt, rows)
             results.append(evaluate_assembly(gt, poses, steps if setting == "standard" else None, cfg, executed, failed))
         frames.append(metric_rows(results, cfg, variant, setting, seed))
         log.info("%s/%s: %s", variant, setting, _headline(frames[-1]))
@@ -259,10 +269,12 @@ def run_evaluate_gt_sim(args) -> int:
         roll_by_asm = dict(tuple(roll.groupby("assembly_id")))
         results, failures = [], []
         for gt in tqdm(gts, desc=f"evaluate ground truth in simulation ({setting})", unit="assembly"):
-            executed, _, fails = part_trajectories(gt, roll_by_asm.get(gt.assembly_id), "rollout", args.rollouts, f"evaluate-gt-sim:ground_truth/{setting}")
+            rows = roll_by_asm.get(gt.assembly_id)
+            executed, _, fails = part_trajectories(gt, rows, "rollout", args.rollouts, f"evaluate-gt-sim:ground_truth/{setting}")
             failures += fails
+            failed = ~np.isfinite(executed).all(axis=(1, 2)) | blown_up_parts(gt, rows)
             # the true trajectories are the "prediction": static metrics are exact by construction
-            results.append(evaluate_assembly(gt, gt.trajectories.copy(), None, cfg, executed, ~np.isfinite(executed).all(axis=(1, 2))))
+            results.append(evaluate_assembly(gt, gt.trajectories.copy(), None, cfg, executed, failed))
         frames.append(metric_rows(results, cfg, "ground_truth", setting, seed))
         exceptions.append(gt_sim_exceptions(results, pd.DataFrame(failures, columns=schema.REJECTS.names), cfg.pa_threshold))
         log.info("ground_truth/%s: %s", setting, _headline(frames[-1]))

@@ -38,7 +38,7 @@ from ..sim_experiments import (
     postprocess_final_poses,
     postprocess_rows,
 )
-from .evaluate import ground_truth, part_trajectories
+from .evaluate import blown_up_parts, ground_truth, part_trajectories
 from .simulate import gt_predictions, simulate_table
 
 log = logging.getLogger(__name__)
@@ -128,8 +128,10 @@ def replay_metrics(gts: list[GroundTruth], rollouts: pd.DataFrame, path: str, cf
     by_asm = dict(tuple(rollouts.groupby("assembly_id")))
     results = []
     for gt in tqdm(gts, desc=f"score {Path(path).stem}", unit="assembly"):
-        executed, _, _ = part_trajectories(gt, by_asm.get(gt.assembly_id), "rollout", path, f"friction-table:{variants[0]}")
-        results.append(evaluate_assembly(gt, gt.trajectories.copy(), None, cfg, executed, ~np.isfinite(executed).all(axis=(1, 2))))
+        rows = by_asm.get(gt.assembly_id)
+        executed, _, _ = part_trajectories(gt, rows, "rollout", path, f"friction-table:{variants[0]}")
+        failed = ~np.isfinite(executed).all(axis=(1, 2)) | blown_up_parts(gt, rows)
+        results.append(evaluate_assembly(gt, gt.trajectories.copy(), None, cfg, executed, failed))
     return metric_rows(results, cfg, variants[0], rollouts.setting.iloc[0], seed)
 
 
