@@ -1,5 +1,8 @@
 # Classical motion planning (OMPL RRT, RRT-Connect) from AssemblyDyno's predicted
 # final poses, beside our planner's times (the appendix table of classical planners).
+# Included before rules/report.smk, which reads REPORT_EXTRA_INPUTS.
+
+REPORT_EXTRA_INPUTS = {**globals().get("REPORT_EXTRA_INPUTS", {}), "classical": f"{RESULTS}/classical/success.parquet"}
 
 
 rule classical_planning:
