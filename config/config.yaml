@@ -119,6 +119,7 @@ model:
   time_layers: 2
   dropout: 0.0
   pointnet_channels: [64, 64, 64, 128, 256]   # paper: [64, 64, 64, 128, 1024]
+  max_parts: 20         # larger assemblies are skipped by name (paper: 2..20 parts)
 
 train:
   epochs: 15            # trajectory model (paper: 1000)

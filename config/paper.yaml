@@ -117,6 +117,7 @@ model:
   time_layers: 2
   dropout: 0.0
   pointnet_channels: [64, 64, 64, 128, 1024]
+  max_parts: 20
 
 train:
   epochs: 1000

@@ -167,14 +167,17 @@ def optimiser_step(net: torch.nn.Module, optimiser: torch.optim.Optimizer, step:
         with net.no_sync() if defer_sync else nullcontext():
             terms = step(net, make_batch([chunk[p] for p in micro.positions]))
             if not torch.isfinite(terms["total"]):
-                raise FloatingPointError(f"{label}: non-finite loss; lower train.lr")
+                bad = sorted(k for k, v in terms.items() if k != "total" and not torch.isfinite(v)) or ["total"]
+                raise FloatingPointError(f"{label}: non-finite loss ({', '.join(bad)}); lower train.lr")
             part = weighted_terms(terms, weights, sum(n_parts[p] for p in micro.positions) / batch_parts,
                                   len(micro.positions) / len(chunk))
             (part["total"] * ctx.world_size if micro.synced else part["total"]).backward()
         counted = 1 if micro.synced else ctx.world_size  # a group every rank computed counts once over the ranks
         for k, v in part.items():
             shares[k] = shares.get(k, 0.0) + float(v.detach()) / counted
-    torch.nn.utils.clip_grad_norm_(net.parameters(), grad_clip)
+    norm = torch.nn.utils.clip_grad_norm_(net.parameters(), grad_clip)
+    if not torch.isfinite(norm):  # stop before the update: the weights stay those of the last finite step
+        raise FloatingPointError(f"{label}: non-finite gradient norm; lower train.lr or train.grad_clip")
     optimiser.step()
     return shares
 
@@ -305,9 +308,13 @@ def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainCon
             chunk = [train[j] for j in order[i : i + train_cfg.batch_size]]
             if len(chunk) == 1 and sum(s.n_parts for s in chunk) < 2:
                 continue  # batch norm needs two parts
-            shares = optimiser_step(net, optimiser, step, chunk, [s.n_parts for s in chunk],
-                                    lambda items: collate(items, device), weights, train_cfg.grad_clip, ctx,
-                                    accumulation, label=f"{variant.name}/{kind} epoch {epoch}")
+            try:
+                shares = optimiser_step(net, optimiser, step, chunk, [s.n_parts for s in chunk],
+                                        lambda items: collate(items, device), weights, train_cfg.grad_clip, ctx,
+                                        accumulation, label=f"{variant.name}/{kind} epoch {epoch}")
+            except FloatingPointError as exc:
+                kept = f"{last_path} keeps epoch {epoch - 1}" if epoch > 0 else "no epoch finished, nothing was saved"
+                raise FloatingPointError(f"training stopped: {exc}; {kept}") from exc
             for k, v in shares.items():
                 sums[k] = sums.get(k, 0.0) + v * len(chunk)
         losses = {k: v / len(train) for k, v in _sum_over_ranks(sums, ctx, device).items()}

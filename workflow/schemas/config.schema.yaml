@@ -371,6 +371,7 @@ properties:
       time_layers: {type: integer, minimum: 1, default: 2, description: "Cross-attention decoder layers over the temporal axis."}
       dropout: {type: number, minimum: 0, maximum: 1, default: 0.0, description: "Dropout in the transformer layers."}
       pointnet_channels: {type: array, items: {type: integer, minimum: 1}, default: [64, 64, 64, 128, 1024], description: "PointNet's shared per-point layer widths after the 3 input channels (paper: 64-64-64-128-1024)."}
+      max_parts: {type: integer, minimum: 2, default: 20, description: "Most parts an assembly may have; a larger one is skipped at load time with a warning naming it (training) and gets no predictions, so it counts as failed (paper's range 2..20)."}
 
   train:
     type: object

@@ -26,6 +26,7 @@ class ModelConfig:
     time_layers: int = 2  # cross-attention layers over the temporal axis
     dropout: float = 0.0
     pointnet_channels: list[int] = field(default_factory=lambda: [64, 64, 64, 128, 1024])
+    max_parts: int = 20  # larger assemblies are skipped by name at load time (the paper's range is 2..20)
 
     @classmethod
     def from_dict(cls, d: dict | None) -> "ModelConfig":

@@ -12,6 +12,7 @@ its parts' poses, so they are given to the model at test time as well.
 
 from __future__ import annotations
 
+import logging
 import zlib
 from dataclasses import dataclass
 
@@ -22,6 +23,8 @@ from tqdm import tqdm
 from ..features.cache import load_cached
 from ..geometry.transforms import apply_pose, quat_normalize
 from ..io.dataset import AssemblyRecord, Dataset
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -86,10 +89,23 @@ def make_sample(record: AssemblyRecord, features: dict, n_points: int, seed: int
     )
 
 
-def load_samples(dataset: Dataset, features_dir, split: str, n_points: int, seed: int, masked: bool) -> list[Sample]:
-    ids = dataset.ids(split)
-    return [make_sample(dataset.load(a), load_cached(features_dir, a), n_points, seed, masked)
-            for a in tqdm(ids, desc=f"load {split}", unit="assembly", leave=False)]
+def load_samples(dataset: Dataset, features_dir, split: str, n_points: int, seed: int, masked: bool,
+                 max_parts: int | None = None) -> list[Sample]:
+    """The split's samples; an assembly with more than `max_parts` parts (``model.max_parts``)
+    is left out with a warning naming it (``oversized``), never cut to fit."""
+    samples = []
+    for a in tqdm(dataset.ids(split), desc=f"load {split}", unit="assembly", leave=False):
+        record = dataset.load(a)
+        if max_parts is not None and record.n_parts > max_parts:
+            log.warning("%s", oversized(a, record.n_parts, max_parts))
+            continue
+        samples.append(make_sample(record, load_cached(features_dir, a), n_points, seed, masked))
+    return samples
+
+
+def oversized(assembly_id: str, n_parts: int, max_parts: int) -> str:
+    return (f"{assembly_id}: {n_parts} parts exceed model.max_parts = {max_parts}; skipped (raise model.max_parts "
+            f"to include it; without a prediction it counts as failed)")
 
 
 def collate(samples: list[Sample], device: str | torch.device = "cpu") -> dict[str, torch.Tensor]:

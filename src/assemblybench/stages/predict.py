@@ -6,7 +6,7 @@ import logging
 
 from ..io import schema
 from ..io.dataset import Dataset
-from ..models.config import load_variant
+from ..models.config import ModelConfig, load_variant
 from ..models.data import load_samples
 from ..predict import predict_variant
 from ..train import load_model, resolve_device
@@ -28,7 +28,10 @@ def run_predict(args) -> None:
         if spec["variant"]["mask_steps"] != variant.mask_steps or spec["variant"]["use_text"] != variant.use_text:
             raise ValueError(f"{path}: trained for another variant configuration than {variant.name!r}; retrain it")
     n_points = int(traj_spec["train"]["n_points"])
-    samples = load_samples(Dataset(args.dataset), args.features, args.split, n_points, seed, variant.mask_steps > 0)
+    # an assembly beyond the model's size gets no rows; the evaluate stage counts it as failed
+    max_parts = int(traj_spec["model"].get("max_parts", ModelConfig.max_parts))
+    samples = load_samples(Dataset(args.dataset), args.features, args.split, n_points, seed, variant.mask_steps > 0,
+                           max_parts)
     table = predict_variant(variant.name, order_model, trajectory_model, samples, seed, device)
     schema.write_table(table, args.out, schema.PREDICTIONS)
     log.info("%s: %d prediction rows for %d %s assemblies -> %s", variant.name, len(table), len(samples), args.split, args.out)

@@ -33,8 +33,8 @@ def run_train(args) -> None:
                          f"features stage caches features.mask_steps = {cached_mask}; make them equal")
     dataset = Dataset(args.dataset)
     masked = variant.mask_steps > 0
-    train = load_samples(dataset, args.features, "train", train_cfg.n_points, seed, masked)
-    val = load_samples(dataset, args.features, "val", train_cfg.n_points, seed, masked)
+    train = load_samples(dataset, args.features, "train", train_cfg.n_points, seed, masked, model_cfg.max_parts)
+    val = load_samples(dataset, args.features, "val", train_cfg.n_points, seed, masked, model_cfg.max_parts)
     kinds = ["order", "trajectory"] if args.model == "all" else [args.model]
     with session(parallel, resolve_device(train_cfg.device)) as (ctx, device):
         for kind in kinds:
