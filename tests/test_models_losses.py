@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from assemblybench.models.chamfer import chamfer
-from assemblybench.models.losses import LossWeights, match_targets, total_loss, trajectory_losses
+from assemblybench.models.losses import LOSS_NAMES, LossWeights, match_targets, total_loss, trajectory_losses
 from assemblybench.models.matching import hungarian_order, match_identical_parts
 from assemblybench.models.order import info_nce, max_patch_similarity, sinkhorn, symmetric_cross_entropy
 
@@ -153,3 +153,39 @@ def test_matching_stays_inside_groups():
     cost = torch.tensor([[[5.0, 0.0, 0.0], [0.0, 5.0, 0.0], [0.0, 0.0, 9.0]]])
     index = match_identical_parts(cost, torch.tensor([[0, 0, 1]]), torch.ones(1, 3, dtype=torch.bool))
     assert index.tolist() == [[1, 0, 2]]
+
+
+def test_every_loss_term_is_zero_on_ground_truth_and_positive_off_it():
+    """L_P, L_T, L_R, L_RMSE compare with the target: 0 at pred = target, > 0 off it.
+    L_ST, L_SR are smoothness terms of the prediction alone: 0 for a still path, > 0 for a moving one."""
+    g = torch.Generator().manual_seed(3)
+    B, N, T, P = 2, 3, 5, 8
+    pts = torch.randn(B, N, P, 3, generator=g)
+    mask = torch.tensor([[True, True, True], [True, True, False]])
+    still = identity_traj(N, T).repeat(B, 1, 1, 1)
+    still[..., :4] = torch.nn.functional.normalize(torch.randn(B, N, 1, 4, generator=g), dim=-1)
+    still[..., 4:] = torch.randn(B, N, 1, 3, generator=g)
+    moving = still.clone()
+    moving[..., 6] += torch.linspace(0.5, 0.0, T)  # comes down along z to the same final pose
+
+    compared = ("L_P", "L_T", "L_R", "L_RMSE")
+    at_truth = trajectory_losses(still, still.clone(), pts, mask)
+    assert set(at_truth) == set(LOSS_NAMES)
+    for name in LOSS_NAMES:
+        assert float(at_truth[name]) == pytest.approx(0.0, abs=1e-5), name
+    assert float(total_loss(at_truth, LossWeights())) == pytest.approx(0.0, abs=1e-4)
+
+    for target in (still, moving):  # compared terms vanish at pred = target, whatever the path
+        terms = trajectory_losses(target, target.clone(), pts, mask)
+        assert all(float(terms[n]) == pytest.approx(0.0, abs=1e-5) for n in compared)
+
+    shifted = still.clone()
+    shifted[..., 4] += 0.3  # every pose moved along x: L_P, L_T > 0
+    turned = still.clone()
+    turned[..., :4] = torch.nn.functional.normalize(turned[..., :4] + 0.5 * torch.randn(B, N, T, 4, generator=g), dim=-1)
+    off = {**trajectory_losses(shifted, still, pts, mask), **{k: v for k, v in trajectory_losses(turned, still, pts, mask).items()
+                                                              if k in ("L_R", "L_RMSE", "L_SR")}}
+    off["L_ST"] = trajectory_losses(moving, still, pts, mask)["L_ST"]
+    for name in LOSS_NAMES:
+        assert float(off[name]) > 1e-3, name
+    assert float(trajectory_losses(shifted, still, pts, mask)["L_T"]) == pytest.approx(0.3, rel=1e-4)
