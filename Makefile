@@ -1,5 +1,8 @@
 # Two commands for a fresh machine: `make reproduce` and `make test`.
 SHELL := /bin/bash
+.SHELLFLAGS := -eo pipefail -c
+# pip may warn about configured index folders that do not exist: hide that noise
+QUIET := grep -v "^WARNING: Location" || true
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
@@ -31,8 +34,8 @@ system-deps:
 
 $(STAMP): environment.lock pyproject.toml | system-deps
 	python3 -m venv $(VENV)
-	$(PY) -m pip install -q --disable-pip-version-check --no-deps --require-hashes -r environment.lock
-	$(PY) -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
+	$(PY) -m pip install -q --disable-pip-version-check --no-deps --require-hashes -r environment.lock 2>&1 | { $(QUIET); }
+	$(PY) -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e . 2>&1 | { $(QUIET); }
 	touch $(STAMP)
 
 # Re-pin every dependency (needs the network). The mobilenet weights package pins
