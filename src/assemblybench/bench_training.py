@@ -7,12 +7,15 @@ clipping, AdamW) on random batches of the real shapes: B assemblies of 2..N
 parts, P points per part, K image tokens of C channels, text of E, T poses.
 The padded batches are made on the device, so host-side collation is not
 timed. Under torchrun every rank takes its share of each batch (NCCL on CUDA)
-and rank 0 prints the figures; one JSON line per run.
+and rank 0 prints the figures; one JSON line per run. ``--inference N`` also
+times N forward passes in eval mode, one assembly each (all T poses of every
+part at once, as the predict stage runs them).
 
     PYTHONPATH=src python -m assemblybench.bench_training --batch 64
     torchrun --standalone --nproc_per_node 2 -m assemblybench.bench_training --batch 64
 
-Imports only torch, numpy, pandas, scipy and yaml (no dataset readers).
+Imports no dataset readers (torch, numpy, scipy; a YAML config is checked against the schema). The
+``bench-training`` subcommand (``stages/bench.py``) writes the figures as a table.
 """
 
 from __future__ import annotations
@@ -25,10 +28,10 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import yaml
 from torch.nn.parallel import DistributedDataParallel
 
 from . import distributed
+from .config import load_config
 from .models.config import ModelConfig, TrainConfig, Variant
 from .models.trajectory import TrajectoryModel
 from .train import optimiser_step, seed_everything, trajectory_step
@@ -64,7 +67,7 @@ def make_batch(items: list[Item], shape: dict, device) -> dict[str, torch.Tensor
 
 
 def run(args) -> dict:
-    cfg = yaml.safe_load(Path(args.config).read_text())
+    cfg = load_config(args.config)
     model_cfg = ModelConfig.from_dict(cfg.get("model"))
     train_section = {k: v for k, v in (cfg.get("train") or {}).items() if k != "distributed"}
     train_cfg = TrainConfig.from_dict(train_section)
@@ -115,12 +118,35 @@ def run(args) -> dict:
             "steps_per_s": args.steps / seconds, "samples_per_s": args.steps * args.batch / seconds,
             "peak_gib": torch.cuda.max_memory_allocated(device) / 2**30 if device.type == "cuda" else None,
         }
+        if args.inference > 0:
+            sizes = rng.integers(2, args.max_parts + 1, args.inference)
+            result.update(time_inference(model, [Item(int(n), 10**6 + i) for i, n in enumerate(sizes)], shape, device))
     return result
 
 
-def main(argv: list[str] | None = None) -> None:
+@torch.no_grad()
+def time_inference(model: TrajectoryModel, items: list[Item], shape: dict, device) -> dict:
+    """Eval-mode forward passes, one assembly per pass (GT order), after one untimed warm-up pass."""
+    model.eval()
+    batches = [make_batch([item], shape, device) for item in items]  # made before the clock starts
+    orders = [torch.arange(item.n_parts, device=device)[None] for item in items]
+    model(batches[0], orders[0])
+    if device.type == "cuda":
+        torch.cuda.synchronize()
+    start = time.perf_counter()
+    for batch, order in zip(batches, orders):
+        model(batch, order)
+    if device.type == "cuda":
+        torch.cuda.synchronize()
+    seconds = time.perf_counter() - start
+    model.train()
+    return {"inference_assemblies": len(items), "inference_mean_parts": float(np.mean([i.n_parts for i in items])),
+            "inference_ms_per_assembly": 1000 * seconds / len(items)}
+
+
+def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--config", default=str(PAPER), help="config YAML whose model/train sections are used")
+    p.add_argument("--config", default=str(PAPER), help="config YAML (or its sections as JSON) whose model/train sections are used")
     p.add_argument("--batch", type=int, default=64, help="assemblies per optimiser step (all ranks together)")
     p.add_argument("--accumulation", type=int, default=1)
     p.add_argument("--max-parts", type=int, default=20, help="parts per assembly: uniform in 2..this")
@@ -132,9 +158,13 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--steps", type=int, default=10)
     p.add_argument("--warmup", type=int, default=2)
     p.add_argument("--tf32", action="store_true", help="allow TF32 matmuls (the default training keeps fp32)")
+    p.add_argument("--inference", type=int, default=0, help="also time this many one-assembly forward passes")
     p.add_argument("--device", default="auto")
-    args = p.parse_args(argv)
-    result = run(args)
+    return p
+
+
+def main(argv: list[str] | None = None) -> None:
+    result = run(build_parser().parse_args(argv))
     if distributed.launched_world_size() == 1 or int(__import__("os").environ.get("RANK", "0")) == 0:
         print(json.dumps(result), flush=True)
 

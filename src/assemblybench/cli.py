@@ -23,7 +23,7 @@ COMMANDS = {
     "evaluate": "evaluate", "evaluate-gt-sim": "evaluate", "evaluate-text-effect": "evaluate",
     "classical": "classical",
     "report": "report",
-    "bench-dataset": "bench", "bench-render": "bench", "bench-rollouts": "bench",
+    "bench-dataset": "bench", "bench-render": "bench", "bench-rollouts": "bench", "bench-training": "bench",
 }
 STAGE_MODULES = list(dict.fromkeys(f"assemblybench.stages.{m}" for m in COMMANDS.values()))
 

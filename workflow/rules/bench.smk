@@ -52,8 +52,25 @@ rule bench_rollouts:
         "assemblybench bench-rollouts --dataset {params.dataset} --config {params.config:q} --out {output.table} 2> {log}"
 
 
+rule bench_training:
+    output:
+        table=f"{RESULTS}/bench/training.md",
+        csv=f"{RESULTS}/bench/training.csv",
+    log:
+        f"{LOGS}/bench_training.log",
+    benchmark:
+        f"{BENCH}/bench_training.tsv"
+    params:
+        config=stage_config("model", "train"),
+        code=code_digest("models", "train", "bench_training", "stages/bench"),
+    threads: 2
+    shell:
+        "assemblybench bench-training --config {params.config:q} --threads {threads} --out {output.table} 2> {log}"
+
+
 rule bench:
     input:
         rules.bench_dataset.output.table,
         rules.bench_render.output.table,
         rules.bench_rollouts.output.table,
+        rules.bench_training.output.table,

@@ -17,6 +17,7 @@ def register(subparsers) -> None:
     p.add_argument("--out", required=True, help="Markdown table to write (a CSV goes beside it)")
     p.set_defaults(func=run_dataset)
     register_sim_and_render(subparsers)
+    register_training(subparsers)
 
 
 def run_dataset(args) -> int:
@@ -117,4 +118,45 @@ def run_rollouts(args) -> int:
         table[col] = table[col].map(lambda v: f"{v:.3g}")
     table.insert(1, "device", resolve_device(sim.device))
     _write(table, args.out, f"Rollout speed ({int(bench.get('rollouts_batch', 4))} worlds per batch)")
+    return 0
+
+
+def register_training(subparsers) -> None:
+    t = subparsers.add_parser("bench-training", help="trajectory-model training throughput and inference time")
+    t.add_argument("--config", required=True, help="config YAML file, or its sections as JSON (model, train)")
+    t.add_argument("--steps", type=int, default=4, help="optimiser steps timed (after one warm-up step)")
+    t.add_argument("--inference", type=int, default=16, help="one-assembly forward passes timed")
+    t.add_argument("--device", default="cpu")
+    t.add_argument("--threads", type=int, default=2, help="torch CPU threads")
+    t.add_argument("--out", required=True, help="Markdown table to write (a CSV goes beside it)")
+    t.set_defaults(func=run_training)
+
+
+def run_training(args) -> int:
+    """Training steps of train.batch_size synthetic assemblies of 2..model.max_parts parts, shaped
+    like the default features (49 image tokens of 1280, text of 384), then inference one assembly at a time."""
+    import pandas as pd
+    import torch
+
+    from .. import bench_training
+
+    torch.set_num_threads(args.threads)
+    config = load_config(args.config)
+    batch = int((config.get("train") or {}).get("batch_size", 16))
+    max_parts = int((config.get("model") or {}).get("max_parts", 20))
+    r = bench_training.run(bench_training.build_parser().parse_args(
+        ["--config", args.config, "--batch", str(batch), "--max-parts", str(max_parts), "--steps", str(args.steps),
+         "--warmup", "1", "--inference", str(args.inference), "--device", args.device]))
+    rows = [
+        ("device", r["device"]), ("parameters", r["parameters"]), ("feature width D", r["dim"]),
+        ("points per part", r["points"]), ("assemblies per optimiser step", r["batch"]),
+        ("mean parts per assembly (training)", r["mean_parts"]), ("optimiser steps timed", r["steps"]),
+        ("training assemblies per second", r["samples_per_s"]), ("training optimiser steps per second", r["steps_per_s"]),
+        ("inference passes timed (one assembly each)", r["inference_assemblies"]),
+        ("mean parts per assembly (inference)", r["inference_mean_parts"]),
+        ("inference ms per assembly (all steps, all T poses)", r["inference_ms_per_assembly"]),
+    ]
+    table = pd.DataFrame(rows, columns=["metric", "value"])
+    table["value"] = table["value"].map(lambda v: f"{v:.4g}" if isinstance(v, float) else str(v))
+    _write(table, args.out, "Trajectory-model training and inference speed (synthetic batches)")
     return 0
