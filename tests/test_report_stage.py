@@ -117,6 +117,17 @@ def test_report_rules_build_the_page_with_snakemake(tmp_path):
             shutil.copy(results / "variants" / "assemblydyno" / "trajectory_curve.parquet", curve)
     shutil.copy(results / "metrics" / "text_effect" / "assemblydyno_vs_wo_text_gt_order.parquet",
                 results / "metrics" / "text_effect" / "assemblydyno_vs_wo_text_standard.parquet")
+    # the order models' curves and the qualitative variant's rollouts, which the figures read
+    from assemblybench.io import schema
+    from assemblybench.models.config import load_variant
+
+    for variant in names:
+        curve = results / "order" / load_variant(tmp_path / "config" / "variants.tsv", variant).order_key / "order_curve.parquet"
+        curve.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(results / "variants" / "assemblydyno" / "trajectory_curve.parquet", curve)
+    predictions = pd.read_parquet(results / "variants" / "assemblydyno" / "predictions.parquet")
+    rollouts = predictions[predictions.setting == "gt_order"].assign(contact=False, blown_up=False)
+    schema.write_table(rollouts, results / "variants" / "assemblydyno" / "rollouts_gt_order.parquet", schema.ROLLOUTS)
     snakefile = tmp_path / "Snakefile"
     rules = repo / "workflow" / "rules"
     snakefile.write_text(f'configfile: "{repo / "config" / "config.yaml"}"\n'

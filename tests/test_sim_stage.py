@@ -54,7 +54,7 @@ def dataset(tmp_path_factory):
 
 
 def _args(**kw):
-    return argparse.Namespace(config=CONFIG, log=None, **kw)
+    return argparse.Namespace(config=CONFIG, log=None, setting=None, **kw)
 
 
 def test_simulate_gt_inserts_the_peg(dataset, tmp_path):
