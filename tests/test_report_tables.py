@@ -120,7 +120,10 @@ def test_simulator_table():
     assert by.loc["simulated PA (%)", "Ours"] == "97.50"
     assert by.loc["median FCD (1e-3)", "Ours"] == "1.20"
     assert by.loc["true parts failing in simulation", "Ours"] == "2"
-    assert by.loc["  failing: final chamfer # > #", "Ours"] == "2"
+    assert by.loc["  b step 2 (insertion)", "Ours"] == "final chamfer 0.03 > 0.01"  # few: each named
+    many = pd.concat([exc] * 6, ignore_index=True)
+    grouped = rt.simulator_table(gt, many, friction, post).set_index("Statistic")
+    assert grouped.loc["  failing: final chamfer # > #", "Ours"] == "12"
     assert by.loc["stuck_share (%)", "Ours"] == "12.50"
     assert by.loc["n_steps", "Ours"] == "16.00"
     assert by.loc["pa_after (%)", "Ours"] == "70.53" and by.loc["pa_after (%)", "Paper"] == "70.53"

@@ -216,7 +216,11 @@ def simulator_table(gt_sim: pd.DataFrame | None, exceptions: pd.DataFrame | None
                          "Ours": NOT_AVAILABLE if n_parts is None else f"{int(n_parts)}", "Paper": ""})
     rows.append({"Check": "ground truth in simulator", "Statistic": "true parts failing in simulation",
                  "Ours": NOT_RUN if exceptions is None else f"{len(exceptions)}", "Paper": ""})
-    if exceptions is not None and len(exceptions):
+    if exceptions is not None and 0 < len(exceptions) <= 10:  # few: name each one
+        for e in exceptions.itertuples():
+            rows.append({"Check": "ground truth in simulator", "Statistic": f"  {e.assembly_id} step {e.step} ({e.category})",
+                         "Ours": e.reason, "Paper": ""})
+    elif exceptions is not None and len(exceptions):
         for reason_kind, n in exceptions.reason.map(_reason_kind).value_counts().sort_index().items():
             rows.append({"Check": "ground truth in simulator", "Statistic": f"  failing: {reason_kind}", "Ours": f"{n}", "Paper": ""})
     rows += _metric_value_rows(friction, "friction ablation (paper mu = kf = 0 vs Newton defaults)", sources.get("friction", "friction table"))
