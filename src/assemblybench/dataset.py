@@ -9,16 +9,20 @@ For each assembly source (a procedural family + seed, or a real folder):
 4. move each part to its canonical frame, sample its surface points, turn the
    planner's world displacements into canonical-frame poses, categorise steps.
 
-Each assembly's result is cached under ``cache/`` as soon as it is done, so a
-crashed run resumes where it stopped; the tables are merged from the cache in a
-fixed order, so the output does not depend on the number of workers.
+Each assembly's result is cached under ``cache/<digest>/`` as soon as it is
+done, the digest covering the config and the code that builds it, so a crashed
+run resumes where it stopped and a changed config or code never reuses stale
+results; the tables are merged from the cache in a fixed order, so the output
+does not depend on the number of workers.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import pickle
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
 
@@ -163,9 +167,19 @@ def build_one(source: Source, cfg: DatasetConfig, planner: PlannerConfig, trajec
             "rejects": [], "plan_time_s": plan_time}
 
 
+def cache_digest(cfg: DatasetConfig, planner: PlannerConfig, trajectory: TrajectoryConfig) -> str:
+    """Digest of everything one assembly's result depends on besides its source."""
+    from .config import code_digest
+
+    per_assembly = {"n_points": cfg.n_points, "max_overlap": cfg.max_overlap}  # not the count or the mix
+    payload = json.dumps([per_assembly, asdict(planner), asdict(trajectory)], sort_keys=True, default=str)
+    return hashlib.sha256((payload + code_digest("geometry", "planning", "io", "dataset")).encode()).hexdigest()[:12]
+
+
 def _cached_build(args) -> dict:
-    source, cfg, planner, trajectory, out_dir = args
-    cache = out_dir / "cache" / f"{source.assembly_id}.pkl"
+    source, cfg, planner, trajectory, out_dir, digest = args
+    source_key = hashlib.sha256(repr(source).encode()).hexdigest()[:8]  # the id with its seed or folder
+    cache = out_dir / "cache" / digest / f"{source.assembly_id}_{source_key}.pkl"
     if cache.exists():
         return pickle.loads(cache.read_bytes())
     rows = build_one(source, cfg, planner, trajectory, out_dir)
@@ -178,9 +192,10 @@ def _cached_build(args) -> dict:
 def build_dataset(cfg: DatasetConfig, planner: PlannerConfig, trajectory: TrajectoryConfig, seed: int, out_dir: str | Path) -> dict:
     """Build every assembly of the config into `out_dir`; returns counts."""
     out_dir = Path(out_dir)
-    (out_dir / "cache").mkdir(parents=True, exist_ok=True)
+    digest = cache_digest(cfg, planner, trajectory)
+    (out_dir / "cache" / digest).mkdir(parents=True, exist_ok=True)
     sources = list_sources(cfg, seed)
-    jobs = [(s, cfg, planner, trajectory, out_dir) for s in sources]
+    jobs = [(s, cfg, planner, trajectory, out_dir, digest) for s in sources]
     if cfg.workers > 1 and len(jobs) > 1:
         with get_context("spawn").Pool(cfg.workers) as pool:
             results = list(tqdm(pool.imap(_cached_build, jobs), total=len(jobs), desc="assemblies", unit="asm"))

@@ -15,6 +15,8 @@ assembly whose cache file exists with the same encoder settings is skipped.
 
 from __future__ import annotations
 
+import hashlib
+
 import logging
 import zlib
 from dataclasses import asdict, dataclass, field
@@ -116,6 +118,16 @@ def encode_assembly(steps: pd.DataFrame, manuals_dir: Path, image_encoder, text_
     }
 
 
+def _inputs_fingerprint(steps, manuals_dir: Path) -> str:
+    """Digest of what an assembly's features are computed from: step texts and diagram files."""
+    h = hashlib.sha256()
+    for text, diagram in zip(steps.text, steps.diagram_path):
+        h.update(str(text).encode())
+        if isinstance(diagram, str) and (manuals_dir / diagram).exists():
+            h.update((manuals_dir / diagram).read_bytes())
+    return h.hexdigest()[:16]
+
+
 def build_feature_cache(assembly_ids: list[str], manuals_dir: str | Path, out_dir: str | Path, cfg: FeaturesConfig, device: str = "cpu") -> pd.DataFrame:
     """Encode every assembly's manual steps (resumable) and write ``index.parquet``."""
     manuals_dir, out_dir = Path(manuals_dir), Path(out_dir)
@@ -129,11 +141,14 @@ def build_feature_cache(assembly_ids: list[str], manuals_dir: str | Path, out_di
         steps = steps_all[steps_all.assembly_id == aid].sort_values("step")
         path = cache_path(out_dir, aid)
         cached = torch.load(path, map_location="cpu", weights_only=False) if path.exists() else None
-        if cached is None or cached.get("signature") != cfg.signature() or cached["part_ids"] != list(steps.part_id):
+        inputs = _inputs_fingerprint(steps, manuals_dir)
+        if (cached is None or cached.get("signature") != cfg.signature() or cached["part_ids"] != list(steps.part_id)
+                or cached.get("inputs") != inputs):
             if image_encoder is None:  # load the encoders only when something needs encoding
                 image_encoder = build_image_encoder(cfg.image_encoder, device)
                 text_encoder = build_text_encoder(cfg.text_encoder, device)
             cached = encode_assembly(steps, manuals_dir, image_encoder, text_encoder, cfg)
+            cached["inputs"] = inputs
             path.parent.mkdir(parents=True, exist_ok=True)
             tmp = path.with_suffix(".pt.tmp")
             torch.save(cached, tmp)

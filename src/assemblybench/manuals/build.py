@@ -262,7 +262,11 @@ def build_assembly(
 
 
 def config_fingerprint(cfg: ManualsConfig) -> str:
-    return hashlib.sha1(json.dumps(cfg.to_dict(), sort_keys=True, default=str).encode()).hexdigest()[:16]
+    """Digest of the config and of the manuals code: a cached manual from other settings or code is rebuilt."""
+    from ..config import code_digest
+
+    payload = json.dumps(cfg.to_dict(), sort_keys=True, default=str) + code_digest("manuals")
+    return hashlib.sha1(payload.encode()).hexdigest()[:16]
 
 
 def _load_cached(path: Path, out_dir: Path, fingerprint: str) -> AssemblyManual | None:

@@ -30,7 +30,7 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from ..config import load_config
+from ..config import code_digest, load_config
 from ..io import schema
 from ..io.dataset import Dataset
 from ..sim.config import SimConfig
@@ -169,6 +169,7 @@ def simulate_chunk(predictions: pd.DataFrame, dataset_root: str, config: SimConf
 def _digest(frame: pd.DataFrame, config: SimConfig) -> str:
     h = hashlib.sha256(pd.util.hash_pandas_object(frame, index=False).values.tobytes())
     h.update(json.dumps(asdict(config), sort_keys=True).encode())
+    h.update(code_digest("sim").encode())  # new simulator code: recompute, never reuse old rollouts
     return h.hexdigest()[:12]
 
 
