@@ -256,23 +256,31 @@ def table(results: dict, worlds) -> str:
     return "\n".join(lines)
 
 
-def run_bench(tasks_path, out_dir, worlds, n_single: int = 3, budget_s: float = 300.0, profile_worlds: int = 0) -> dict:
+def run_bench(
+    tasks_path, out_dir, worlds, n_single: int = 3, budget_s: float = 300.0, profile_worlds: int = 0, scenes=None
+) -> dict:
     import warp as wp
 
     config = SimConfig()
     device = resolve_device(config.device)
     tasks, refs = tasks_from_arrays(np.load(tasks_path))
+    if scenes:
+        tasks = {n: tasks[n] for n in scenes}
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    deadline = time.perf_counter() + budget_s
     info = {"device": device, "device_name": wp.get_device(device).name, "warp": wp.__version__}
     print(info, flush=True)
     start = time.perf_counter()
+    rollout(next(iter(tasks.values())), config)  # compile the kernels before the budget's clock starts
+    info["compile_s"] = time.perf_counter() - start
+    print(f"kernels compiled/loaded in {info['compile_s']:.0f} s", flush=True)
+    deadline = time.perf_counter() + budget_s
     results = {}
-    per_scene = budget_s / max(1, len(tasks))
     for i, (name, task) in enumerate(tasks.items()):
         print(name, flush=True)
-        scene_deadline = min(deadline, time.perf_counter() + per_scene * (1 + 0.5 * (i > 0)))
+        # the first scene gets 40% of the budget, the others share what is left equally
+        remaining = deadline - time.perf_counter()
+        scene_deadline = time.perf_counter() + remaining * (0.4 if i == 0 else 1.0 / (len(tasks) - i))
         results[name] = bench_scene(task, refs[name], config, worlds, n_single, scene_deadline)
         (out_dir / "gpu_bench.json").write_text(json.dumps({"info": info, "results": results}, indent=1, default=str))
     info["seconds"] = time.perf_counter() - start
@@ -299,12 +307,13 @@ def main(argv=None) -> None:
     be.add_argument("--worlds", type=int, nargs="+", default=[1, 64, 512, 2048])
     be.add_argument("--n-single", type=int, default=3)
     be.add_argument("--budget-s", type=float, default=300.0)
+    be.add_argument("--scenes", nargs="*", default=None, help="names of the exported scenes to time (default: all)")
     be.add_argument("--profile-worlds", type=int, default=0, help="also profile one batch of this many worlds")
     args = parser.parse_args(argv)
     if args.cmd == "export":
         export_tasks(args.dataset, args.out, SimConfig(), args.n_real)
     else:
-        run_bench(args.tasks, args.out, args.worlds, args.n_single, args.budget_s, args.profile_worlds)
+        run_bench(args.tasks, args.out, args.worlds, args.n_single, args.budget_s, args.profile_worlds, args.scenes)
 
 
 if __name__ == "__main__":
