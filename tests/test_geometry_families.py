@@ -3,7 +3,6 @@ and the locks that make twist-lock, thread, quarter-turn and dovetail parts move
 
 from __future__ import annotations
 
-import math
 from collections import Counter
 
 import numpy as np

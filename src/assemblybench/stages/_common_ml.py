@@ -3,13 +3,12 @@ the log file and the thread count."""
 
 from __future__ import annotations
 
-import logging
-import os
 from pathlib import Path
 
 import torch
 
 from ..config import load_config
+from ..logs import log_to
 
 
 def read_config(value: str) -> dict:
@@ -18,12 +17,8 @@ def read_config(value: str) -> dict:
 
 
 def setup_logging(log_file: str | Path | None) -> None:
-    """Log to stderr and append to `log_file`; in a torchrun job only rank 0 writes the file."""
-    handlers: list[logging.Handler] = [logging.StreamHandler()]
-    if log_file and os.environ.get("RANK", "0") == "0":
-        Path(log_file).parent.mkdir(parents=True, exist_ok=True)
-        handlers.append(logging.FileHandler(log_file, mode="a"))
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s", handlers=handlers, force=True)
+    """Log to stderr and append to `log_file` (a resumed training keeps its history)."""
+    log_to(log_file, mode="a")
 
 
 def set_threads(threads: int | None) -> None:

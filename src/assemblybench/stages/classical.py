@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import logging
 import time
-from pathlib import Path
 
 import pandas as pd
 from tqdm import tqdm
 
 from ..baselines.classical import ClassicalConfig, evaluate_classical
 from ..config import load_config
+from ..logs import log_to
 from ..io import schema
 from ..io.dataset import Dataset
 
@@ -35,16 +35,8 @@ def register(subparsers) -> None:
     p.set_defaults(func=run_classical)
 
 
-def _setup_logging(path: str | None) -> None:
-    handlers: list[logging.Handler] = [logging.StreamHandler()]
-    if path:
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        handlers.append(logging.FileHandler(path, mode="w"))
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s", handlers=handlers, force=True)
-
-
 def run_classical(args) -> int:
-    _setup_logging(args.log)
+    log_to(args.log)
     config = load_config(args.config)
     cfg = ClassicalConfig.from_dict(config.get("classical"), seed=int(config.get("seed", 0)))
     dataset = Dataset(args.dataset)

@@ -29,6 +29,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from ..config import dataclass_from, load_config
+from ..logs import log_to
 from ..io import schema
 from ..io.dataset import Dataset
 from ..metrics.breakdown import text_effect
@@ -220,17 +221,7 @@ def gt_sim_exceptions(results: list[AssemblyResult], failures: pd.DataFrame, thr
 
 
 def _setup(args) -> tuple[MetricsConfig, int]:
-    root = logging.getLogger()
-    for h in [h for h in root.handlers if getattr(h, "evaluate_log", False)]:
-        root.removeHandler(h)  # one log file per run, also when called twice in one process
-        h.close()
-    if args.log:
-        Path(args.log).parent.mkdir(parents=True, exist_ok=True)
-        handler = logging.FileHandler(args.log, mode="w")
-        handler.evaluate_log = True
-        handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
-        logging.getLogger().addHandler(handler)
-        logging.getLogger().setLevel(logging.INFO)
+    log_to(args.log)
     config = load_config(args.config)
     return dataclass_from(MetricsConfig, config.get("metrics")), int(config.get("seed", 0))
 

@@ -22,6 +22,7 @@ import logging
 from pathlib import Path
 
 from ..config import dataclass_from, load_config
+from ..logs import log_to
 from ..io.dataset import Dataset
 from ..report.build import (ReportConfig, ReportInputs, qualitative_assemblies, qualitative_poses, variant_names, write_figures,
                             write_report_page, write_result_tables)
@@ -81,17 +82,8 @@ def inputs_from_args(args, config: dict, cfg: ReportConfig) -> ReportInputs:
     )
 
 
-def _setup_logging(path: str | None) -> None:
-    if path:
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        handler = logging.FileHandler(path, mode="w")
-        handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
-        logging.getLogger().addHandler(handler)
-        logging.getLogger().setLevel(logging.INFO)
-
-
 def run_report(args) -> int:
-    _setup_logging(args.log)
+    log_to(args.log)
     config = load_config(args.config)
     cfg = dataclass_from(ReportConfig, config.get("report"))
     inputs = inputs_from_args(args, config, cfg)

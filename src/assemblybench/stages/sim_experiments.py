@@ -24,6 +24,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from ..config import dataclass_from, load_config
+from ..logs import log_to
 from ..io import schema
 from ..io.dataset import Dataset
 from ..metrics.config import MetricsConfig
@@ -78,11 +79,7 @@ def register(subparsers) -> None:
 
 
 def _setup(args) -> tuple[dict, SimConfig, MetricsConfig, SimExperimentsConfig, int]:
-    handlers: list[logging.Handler] = [logging.StreamHandler()]
-    if args.log:
-        Path(args.log).parent.mkdir(parents=True, exist_ok=True)
-        handlers.append(logging.FileHandler(args.log, mode="w"))
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s", handlers=handlers, force=True)
+    log_to(args.log)
     config = load_config(args.config)
     return (
         config,

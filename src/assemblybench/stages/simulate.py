@@ -31,6 +31,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from ..config import code_digest, load_config
+from ..logs import log_to
 from ..io import schema
 from ..io.dataset import Dataset
 from ..sim.config import SimConfig
@@ -56,14 +57,6 @@ def register(subparsers) -> None:
     g.add_argument("--config", required=True, help="config YAML file, or its sections as JSON")
     g.add_argument("--log", help="log file")
     g.set_defaults(func=run_simulate_gt)
-
-
-def _setup_logging(path: str | None) -> None:
-    handlers: list[logging.Handler] = [logging.StreamHandler()]
-    if path:
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        handlers.append(logging.FileHandler(path, mode="w"))
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s", handlers=handlers, force=True)
 
 
 def _sim_config(value: str) -> SimConfig:
@@ -219,7 +212,7 @@ def simulate_table(predictions: pd.DataFrame, dataset_root: str | Path, out: str
 
 
 def run_simulate(args) -> None:
-    _setup_logging(args.log)
+    log_to(args.log)
     config = _sim_config(args.config)
     predictions = schema.read_table(args.predictions, schema.PREDICTIONS)
     if args.setting:
@@ -231,6 +224,6 @@ def run_simulate(args) -> None:
 
 
 def run_simulate_gt(args) -> None:
-    _setup_logging(args.log)
+    log_to(args.log)
     config = _sim_config(args.config)
     simulate_table(gt_predictions(Dataset(args.dataset), config.split), args.dataset, args.out, config)
