@@ -198,25 +198,31 @@ def _agreement(task: RolloutTask, ref: dict, res: RolloutResult) -> dict:
     return out
 
 
-def bench_scene(task: RolloutTask, ref: dict, config: SimConfig, worlds, n_single: int, deadline: float) -> dict:
-    """Timings of one scene; stops growing the batch when the next size would pass `deadline`."""
-    res = rollout(task, config)  # compile / load kernels outside the clock
+def bench_scene(
+    task: RolloutTask, ref: dict, config: SimConfig, worlds, n_single: int, deadline: float,
+    cuda_graph: bool = True, eager_worlds=(),
+) -> dict:
+    """Timings of one scene; stops growing the batch when the next size would pass `deadline`
+    (sizes up to 64 always run: there the time hardly grows with the number of worlds).
+    `eager_worlds`: batch sizes also timed without CUDA graphs, for comparison."""
+    res = rollout_batch([task], config, cuda_graph=cuda_graph)[0]  # compile / load kernels outside the clock
     row = {"n_triangles": int(len(task.moving_mesh.faces) + sum(len(m.faces) for m in task.fixed_meshes))}
     row.update(_agreement(task, ref, res))
+    row["cuda_graph"] = res.info
     start = time.perf_counter()
     for _ in range(n_single):
-        single = rollout(task, config)
+        single = rollout_batch([task], config, cuda_graph=cuda_graph)[0]
     row["single_rollouts_per_s"] = n_single / (time.perf_counter() - start)
     row["single_repeatable"] = bool(np.array_equal(single.executed, res.executed))
     row["batched"] = {}
     last = None  # (n, seconds)
     for n in worlds:
-        if last is not None and time.perf_counter() + last[1] * n / last[0] > deadline:
+        if n > 64 and last is not None and time.perf_counter() + last[1] * n / last[0] > deadline:
             row["batched"][str(n)] = {"skipped": "predicted past the time budget"}
             continue
         try:
             start = time.perf_counter()
-            batch = rollout_batch([task] * n, config.with_(batch_size=n))
+            batch = rollout_batch([task] * n, config.with_(batch_size=n), cuda_graph=cuda_graph)
             seconds = time.perf_counter() - start
         except Exception as exc:  # noqa: BLE001 -- record (e.g. out of memory) and go on
             row["batched"][str(n)] = {"error": f"{type(exc).__name__}: {exc}"[:300]}
@@ -229,14 +235,26 @@ def bench_scene(task: RolloutTask, ref: dict, config: SimConfig, worlds, n_singl
             "max_diff_to_single_mm": 1000 * float(max(np.abs(b.executed[:, 4:] - res.executed[:, 4:]).max() for b in batch)),
         }
         print(f"  {n} worlds: {seconds:.2f} s, {n / seconds:.1f} rollouts/s", flush=True)
+    row["eager"] = {}
+    for n in eager_worlds:
+        start = time.perf_counter()
+        batch = rollout_batch([task] * n, config.with_(batch_size=n), cuda_graph=False)
+        seconds = time.perf_counter() - start
+        row["eager"][str(n)] = {
+            "seconds": seconds,
+            "rollouts_per_s": n / seconds,
+            "max_diff_to_graph_mm": 1000 * float(max(np.abs(b.executed[:, 4:] - res.executed[:, 4:]).max() for b in batch)),
+            "reached_all": bool(all(reached(task, b.executed[-1]) for b in batch)),
+        }
+        print(f"  eager {n} worlds: {seconds:.2f} s, {n / seconds:.1f} rollouts/s", flush=True)
     return row
 
 
-def profile_batch(task: RolloutTask, config: SimConfig, n: int, top: int = 25) -> str:
+def profile_batch(task: RolloutTask, config: SimConfig, n: int, top: int = 25, cuda_graph: bool = True) -> str:
     """cProfile of one batch of `n` worlds: where the host time goes (sorted by own time)."""
     prof = cProfile.Profile()
     prof.enable()
-    rollout_batch([task] * n, config.with_(batch_size=n))
+    rollout_batch([task] * n, config.with_(batch_size=n), cuda_graph=cuda_graph)
     prof.disable()
     s = io.StringIO()
     pstats.Stats(prof, stream=s).sort_stats("tottime").print_stats(top)
@@ -257,7 +275,8 @@ def table(results: dict, worlds) -> str:
 
 
 def run_bench(
-    tasks_path, out_dir, worlds, n_single: int = 3, budget_s: float = 300.0, profile_worlds: int = 0, scenes=None
+    tasks_path, out_dir, worlds, n_single: int = 3, budget_s: float = 300.0, profile_worlds: int = 0, scenes=None,
+    cuda_graph: bool = True, eager_worlds=(),
 ) -> dict:
     import warp as wp
 
@@ -271,7 +290,7 @@ def run_bench(
     info = {"device": device, "device_name": wp.get_device(device).name, "warp": wp.__version__}
     print(info, flush=True)
     start = time.perf_counter()
-    rollout(next(iter(tasks.values())), config)  # compile the kernels before the budget's clock starts
+    rollout_batch([next(iter(tasks.values()))], config, cuda_graph=cuda_graph)  # compile the kernels before the budget's clock starts
     info["compile_s"] = time.perf_counter() - start
     print(f"kernels compiled/loaded in {info['compile_s']:.0f} s", flush=True)
     deadline = time.perf_counter() + budget_s
@@ -281,7 +300,9 @@ def run_bench(
         # the first scene gets 40% of the budget, the others share what is left equally
         remaining = deadline - time.perf_counter()
         scene_deadline = time.perf_counter() + remaining * (0.4 if i == 0 else 1.0 / (len(tasks) - i))
-        results[name] = bench_scene(task, refs[name], config, worlds, n_single, scene_deadline)
+        results[name] = bench_scene(
+            task, refs[name], config, worlds, n_single, scene_deadline, cuda_graph, eager_worlds if i == 0 else ()
+        )
         (out_dir / "gpu_bench.json").write_text(json.dumps({"info": info, "results": results}, indent=1, default=str))
     info["seconds"] = time.perf_counter() - start
     text = table(results, worlds)
@@ -290,7 +311,7 @@ def run_bench(
     (out_dir / "gpu_bench.json").write_text(json.dumps({"info": info, "results": results}, indent=1, default=str))
     if profile_worlds:
         first = next(iter(tasks.values()))
-        (out_dir / "gpu_profile.txt").write_text(profile_batch(first, config, profile_worlds))
+        (out_dir / "gpu_profile.txt").write_text(profile_batch(first, config, profile_worlds, cuda_graph=cuda_graph))
     return results
 
 
@@ -308,12 +329,17 @@ def main(argv=None) -> None:
     be.add_argument("--n-single", type=int, default=3)
     be.add_argument("--budget-s", type=float, default=300.0)
     be.add_argument("--scenes", nargs="*", default=None, help="names of the exported scenes to time (default: all)")
+    be.add_argument("--no-cuda-graph", action="store_true", help="launch every kernel from Python")
+    be.add_argument("--eager-worlds", type=int, nargs="*", default=[], help="first scene: also time these sizes without graphs")
     be.add_argument("--profile-worlds", type=int, default=0, help="also profile one batch of this many worlds")
     args = parser.parse_args(argv)
     if args.cmd == "export":
         export_tasks(args.dataset, args.out, SimConfig(), args.n_real)
     else:
-        run_bench(args.tasks, args.out, args.worlds, args.n_single, args.budget_s, args.profile_worlds, args.scenes)
+        run_bench(
+            args.tasks, args.out, args.worlds, args.n_single, args.budget_s, args.profile_worlds, args.scenes,
+            not args.no_cuda_graph, args.eager_worlds,
+        )
 
 
 if __name__ == "__main__":

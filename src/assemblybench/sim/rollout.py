@@ -255,11 +255,14 @@ def rollout(task: RolloutTask, config: SimConfig) -> RolloutResult:
     return rollout_batch([task], config)[0]
 
 
-def rollout_batch(tasks: list[RolloutTask], config: SimConfig, progress=None) -> list[RolloutResult]:
+def rollout_batch(
+    tasks: list[RolloutTask], config: SimConfig, progress=None, cuda_graph: bool = True
+) -> list[RolloutResult]:
     """Many independent rollouts; tasks with the same substep count share one Newton model
     (one world each, at most ``config.batch_size`` per model). Results are in task order.
 
     `progress`: optional callable(n_done) called after each model's rollouts finish.
+    `cuda_graph`: on CUDA, replay each interval's kernels as a captured CUDA graph (no effect on CPU).
     """
     prepared = [_prepare(task, config) for task in tasks]
     results: list[RolloutResult | None] = [None] * len(tasks)
@@ -272,7 +275,7 @@ def rollout_batch(tasks: list[RolloutTask], config: SimConfig, progress=None) ->
     for (n_sub, T), members in sorted(groups.items()):
         for start in range(0, len(members), config.batch_size):
             chunk = members[start : start + config.batch_size]
-            for i, res in zip(chunk, _run_worlds([prepared[i] for i in chunk], n_sub, T, config)):
+            for i, res in zip(chunk, _run_worlds([prepared[i] for i in chunk], n_sub, T, config, cuda_graph)):
                 res.key = tasks[i].key
                 results[i] = res
             if progress is not None:
@@ -368,7 +371,9 @@ def make_inertia_isotropic(model, bodies: list[int]) -> None:
     model.body_inv_inertia.assign(inv)
 
 
-def _run_worlds(prepared: list[dict], n_sub: int, T: int, config: SimConfig) -> list[RolloutResult]:
+def _run_worlds(
+    prepared: list[dict], n_sub: int, T: int, config: SimConfig, cuda_graph: bool = True
+) -> list[RolloutResult]:
     import newton
     import warp as wp
 
@@ -394,19 +399,8 @@ def _run_worlds(prepared: list[dict], n_sub: int, T: int, config: SimConfig) -> 
     h = config.dt / n_sub
     tol = float(config.contact_tolerance)
 
-    for k in range(T - 1):
-        qd = state0.body_qd.numpy()
-        q = state0.body_q.numpy()
-        for w in range(n_worlds):
-            b = bodies[w]
-            if not alive[w]:
-                qd[b] = 0.0
-                continue
-            v_com, omega = velocities[w][k, :3], velocities[w][k, 3:]
-            qd[b, :3] = v_com
-            qd[b, 3:] = omega
-        state0.body_qd.assign(qd.astype(np.float32))
-        flags.zero_()
+    def interval(state0, state1):
+        """`n_sub` substeps of one interval; returns the states swapped back (n_sub even: unchanged)."""
         for s in range(n_sub):
             state0.clear_forces()
             if s % config.collide_every == 0:
@@ -432,6 +426,37 @@ def _run_worlds(prepared: list[dict], n_sub: int, T: int, config: SimConfig) -> 
                 ],
                 device=device,
             )
+        return state0, state1
+
+    # On CUDA one interval's kernels are captured once as a graph and replayed: the same
+    # kernels on the same buffers (an even substep count leaves the state buffers where they
+    # started), without Python's per-launch cost. The host still sets velocities between intervals.
+    use_graph = cuda_graph and wp.get_device(device).is_cuda and n_sub % 2 == 0
+    graph, graph_error = None, None
+    for k in range(T - 1):
+        qd = state0.body_qd.numpy()
+        q = state0.body_q.numpy()
+        for w in range(n_worlds):
+            b = bodies[w]
+            if not alive[w]:
+                qd[b] = 0.0
+                continue
+            v_com, omega = velocities[w][k, :3], velocities[w][k, 3:]
+            qd[b, :3] = v_com
+            qd[b, 3:] = omega
+        state0.body_qd.assign(qd.astype(np.float32))
+        flags.zero_()
+        if graph is None and use_graph:
+            try:
+                with wp.ScopedCapture(device=device) as capture:
+                    interval(state0, state1)
+                graph = capture.graph
+            except Exception as exc:  # noqa: BLE001 -- a step that cannot be captured runs eagerly
+                use_graph, graph_error = False, f"{type(exc).__name__}: {exc}"
+        if graph is not None:
+            wp.capture_launch(graph)  # nothing ran during the capture: this runs interval k
+        else:
+            state0, state1 = interval(state0, state1)
         q = _body_q_to_pose(state0.body_q.numpy()[bodies])
         touched = flags.numpy()[bodies] > 0
         for w in range(n_worlds):
@@ -464,6 +489,7 @@ def _run_worlds(prepared: list[dict], n_sub: int, T: int, config: SimConfig) -> 
                 reason=reasons[w],
                 substeps=n_sub,
                 collision_hausdorff=hausdorff[w],
+                info={"cuda_graph": graph is not None, **({"cuda_graph_error": graph_error} if graph_error else {})},
             )
         )
     return results
