@@ -84,3 +84,14 @@ def test_table_has_a_column_per_batch_size():
     header, _, line = text.splitlines()
     assert header.count("worlds/s") == 2
     assert line == "| peg | 24 | 60 | 0.10 | 0.20 | True | 2.00 | 2.5 | skip |"
+
+
+def test_cuda_graph_flag_changes_nothing_on_cpu():
+    from assemblybench.sim.rollout import rollout_batch
+
+    task = _task(T=3)
+    config = SimConfig(device="cpu", substeps=4, max_substep_motion=10.0)
+    with_graph = rollout_batch([task], config, cuda_graph=True)[0]
+    without = rollout_batch([task], config, cuda_graph=False)[0]
+    np.testing.assert_array_equal(with_graph.executed, without.executed)
+    assert with_graph.info == {"cuda_graph": False}
