@@ -15,7 +15,7 @@ Two halves, so that the GPU host needs only numpy, scipy, trimesh, warp and newt
 2. On the GPU host::
 
        python -m assemblybench.sim.gpu_bench bench --tasks tasks.npz --out OUT_DIR \
-           --worlds 1 64 512 2048 --budget-s 300
+           --worlds 1 64 512 2048 --budget-s 300 [--cuda-graph --eager-worlds 1 512]
 
    times, for each scene, ``n_single`` rollouts one after another and one
    ``rollout_batch`` of N copies of the scene in one model (``batch_size = N``),
@@ -200,7 +200,7 @@ def _agreement(task: RolloutTask, ref: dict, res: RolloutResult) -> dict:
 
 def bench_scene(
     task: RolloutTask, ref: dict, config: SimConfig, worlds, n_single: int, deadline: float,
-    cuda_graph: bool = True, eager_worlds=(),
+    cuda_graph: bool = False, eager_worlds=(),
 ) -> dict:
     """Timings of one scene; stops growing the batch when the next size would pass `deadline`
     (sizes up to 64 always run: there the time hardly grows with the number of worlds).
@@ -250,7 +250,7 @@ def bench_scene(
     return row
 
 
-def profile_batch(task: RolloutTask, config: SimConfig, n: int, top: int = 25, cuda_graph: bool = True) -> str:
+def profile_batch(task: RolloutTask, config: SimConfig, n: int, top: int = 25, cuda_graph: bool = False) -> str:
     """cProfile of one batch of `n` worlds: where the host time goes (sorted by own time)."""
     prof = cProfile.Profile()
     prof.enable()
@@ -276,7 +276,7 @@ def table(results: dict, worlds) -> str:
 
 def run_bench(
     tasks_path, out_dir, worlds, n_single: int = 3, budget_s: float = 300.0, profile_worlds: int = 0, scenes=None,
-    cuda_graph: bool = True, eager_worlds=(),
+    cuda_graph: bool = False, eager_worlds=(),
 ) -> dict:
     import warp as wp
 
@@ -329,7 +329,7 @@ def main(argv=None) -> None:
     be.add_argument("--n-single", type=int, default=3)
     be.add_argument("--budget-s", type=float, default=300.0)
     be.add_argument("--scenes", nargs="*", default=None, help="names of the exported scenes to time (default: all)")
-    be.add_argument("--no-cuda-graph", action="store_true", help="launch every kernel from Python")
+    be.add_argument("--cuda-graph", action="store_true", help="replay each interval as a CUDA graph")
     be.add_argument("--eager-worlds", type=int, nargs="*", default=[], help="first scene: also time these sizes without graphs")
     be.add_argument("--profile-worlds", type=int, default=0, help="also profile one batch of this many worlds")
     args = parser.parse_args(argv)
@@ -338,7 +338,7 @@ def main(argv=None) -> None:
     else:
         run_bench(
             args.tasks, args.out, args.worlds, args.n_single, args.budget_s, args.profile_worlds, args.scenes,
-            not args.no_cuda_graph, args.eager_worlds,
+            args.cuda_graph, args.eager_worlds,
         )
 
 

@@ -256,13 +256,14 @@ def rollout(task: RolloutTask, config: SimConfig) -> RolloutResult:
 
 
 def rollout_batch(
-    tasks: list[RolloutTask], config: SimConfig, progress=None, cuda_graph: bool = True
+    tasks: list[RolloutTask], config: SimConfig, progress=None, cuda_graph: bool = False
 ) -> list[RolloutResult]:
     """Many independent rollouts; tasks with the same substep count share one Newton model
     (one world each, at most ``config.batch_size`` per model). Results are in task order.
 
     `progress`: optional callable(n_done) called after each model's rollouts finish.
-    `cuda_graph`: on CUDA, replay each interval's kernels as a captured CUDA graph (no effect on CPU).
+    `cuda_graph`: on CUDA, replay each interval's kernels as a captured CUDA graph (no effect on CPU;
+    off by default until GPU results with graphs have been compared with those without, see gpu_bench).
     """
     prepared = [_prepare(task, config) for task in tasks]
     results: list[RolloutResult | None] = [None] * len(tasks)
@@ -372,7 +373,7 @@ def make_inertia_isotropic(model, bodies: list[int]) -> None:
 
 
 def _run_worlds(
-    prepared: list[dict], n_sub: int, T: int, config: SimConfig, cuda_graph: bool = True
+    prepared: list[dict], n_sub: int, T: int, config: SimConfig, cuda_graph: bool = False
 ) -> list[RolloutResult]:
     import newton
     import warp as wp
