@@ -1,4 +1,4 @@
-"""Shared test fixtures: where the real example assemblies live."""
+"""Shared test fixtures: where the real example assemblies live, and a one-step peg-in-hole dataset."""
 
 from __future__ import annotations
 
@@ -14,3 +14,48 @@ def real_assemblies() -> Path:
     if not REAL_ASSEMBLIES.is_dir():
         pytest.skip(f"real example assemblies not found at {REAL_ASSEMBLIES} (a copy of shared/ beside the repo)")
     return REAL_ASSEMBLIES
+
+
+@pytest.fixture(scope="session")
+def peg_dataset_factory():
+    """write(root, n_points) -> true trajectories: a dataset folder (io/dataset.py layout) of one
+    assembly, a block (step 0) and a peg inserted into its hole (step 1)."""
+
+    def write(root: Path, n_points: int) -> dict:
+        import numpy as np
+        import pandas as pd
+
+        from assemblybench.io import schema
+        from assemblybench.sim.scenes import peg_in_hole_task
+
+        task = peg_in_hole_task()
+        aid = "pegs_0"
+        (root / "meshes" / aid).mkdir(parents=True)
+        meshes = {"block": task.fixed_meshes[0], "peg": task.moving_mesh}
+        for pid, mesh in meshes.items():
+            mesh.export(root / "meshes" / aid / f"{pid}.obj")
+        T = len(task.trajectory)
+        trajectories = {"block": np.repeat(task.fixed_poses[:1], T, axis=0), "peg": task.trajectory}
+
+        def pose(p):
+            return dict(zip(schema.POSE_COLUMNS, map(float, p)))
+
+        tables = {
+            "assemblies": [{"assembly_id": aid, "source": "synthetic", "family": "pegs", "n_parts": 2, "split": "test",
+                            "seed": 0, "scale": task.scale, "plan_time_s": 0.0}],
+            "parts": [{"assembly_id": aid, "part_id": pid, "name": pid, "kind": None, "group_id": i,
+                       "mesh_path": f"meshes/{aid}/{pid}.obj", "extent_x": 0.0, "extent_y": 0.0, "extent_z": 0.0,
+                       "volume": float(m.volume), "n_points": n_points} for i, (pid, m) in enumerate(meshes.items())],
+            "points": [{"assembly_id": aid, "part_id": pid, "points": np.asarray(m.sample(n_points, seed=1), np.float32).tolist()}
+                       for pid, m in meshes.items()],
+            "trajectories": [{"assembly_id": aid, "step": s, "k": k, "part_id": pid, **pose(p)}
+                             for s, pid in enumerate(meshes) for k, p in enumerate(trajectories[pid])],
+            "steps": [{"assembly_id": aid, "step": s, "part_id": pid, "category": c, "text": None,
+                       "diagram_path": None, "segmentation_path": None, "flag": None}
+                      for s, (pid, c) in enumerate([("block", "stationary"), ("peg", "insertion")])],
+        }
+        for name, rows in tables.items():
+            schema.write_table(pd.DataFrame(rows), root / f"{name}.parquet", getattr(schema, name.upper()))
+        return trajectories
+
+    return write

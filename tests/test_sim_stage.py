@@ -12,7 +12,6 @@ import pandas as pd
 import pytest
 
 from assemblybench.io import schema
-from assemblybench.sim.scenes import peg_in_hole_task
 from assemblybench.stages import simulate
 
 pytestmark = pytest.mark.slow
@@ -24,33 +23,9 @@ def _pose_cols(pose):
 
 
 @pytest.fixture(scope="module")
-def dataset(tmp_path_factory):
+def dataset(tmp_path_factory, peg_dataset_factory):
     root = tmp_path_factory.mktemp("dataset")
-    task = peg_in_hole_task()
-    aid = "pegs_0"
-    (root / "meshes" / aid).mkdir(parents=True)
-    meshes = {"block": task.fixed_meshes[0], "peg": task.moving_mesh}
-    for pid, mesh in meshes.items():
-        mesh.export(root / "meshes" / aid / f"{pid}.obj")
-    T = len(task.trajectory)
-    trajectories = {"block": np.repeat(task.fixed_poses[:1], T, axis=0), "peg": task.trajectory}
-    schema.write_table(pd.DataFrame([{
-        "assembly_id": aid, "source": "synthetic", "family": "pegs", "n_parts": 2, "split": "test",
-        "seed": 0, "scale": task.scale, "plan_time_s": 0.0}]), root / "assemblies.parquet", schema.ASSEMBLIES)
-    schema.write_table(pd.DataFrame([{
-        "assembly_id": aid, "part_id": pid, "name": pid, "kind": None, "group_id": i,
-        "mesh_path": f"meshes/{aid}/{pid}.obj", "extent_x": 0.0, "extent_y": 0.0, "extent_z": 0.0,
-        "volume": float(m.volume), "n_points": 4} for i, (pid, m) in enumerate(meshes.items())]), root / "parts.parquet", schema.PARTS)
-    schema.write_table(pd.DataFrame([{"assembly_id": aid, "part_id": pid, "points": np.asarray(m.vertices[:4], np.float32).tolist()}
-                                     for pid, m in meshes.items()]), root / "points.parquet", schema.POINTS)
-    schema.write_table(pd.DataFrame([{"assembly_id": aid, "step": s, "k": k, "part_id": pid, **_pose_cols(p)}
-                                     for s, pid in enumerate(meshes) for k, p in enumerate(trajectories[pid])]),
-                       root / "trajectories.parquet", schema.TRAJECTORIES)
-    schema.write_table(pd.DataFrame([{"assembly_id": aid, "step": s, "part_id": pid, "category": c, "text": None,
-                                      "diagram_path": None, "segmentation_path": None, "flag": None}
-                                     for s, (pid, c) in enumerate([("block", "stationary"), ("peg", "insertion")])]),
-                       root / "steps.parquet", schema.STEPS)
-    return root, trajectories
+    return root, peg_dataset_factory(root, n_points=4)
 
 
 def _args(**kw):
