@@ -8,6 +8,8 @@ from assemblybench.sim.config import SimConfig
 from assemblybench.sim.gpu_bench import (
     _agreement,
     collision_task,
+    config_of,
+    parse_setting,
     final_error,
     reached,
     table,
@@ -94,4 +96,25 @@ def test_cuda_graph_flag_changes_nothing_on_cpu():
     with_graph = rollout_batch([task], config, cuda_graph=True)[0]
     without = rollout_batch([task], config, cuda_graph=False)[0]
     np.testing.assert_array_equal(with_graph.executed, without.executed)
-    assert with_graph.info == {"cuda_graph": False}
+    assert with_graph.info["cuda_graph"] is False
+
+
+def test_settings_parse_into_config_overrides():
+    assert parse_setting("exported") == ("exported", {})
+    assert parse_setting("sdf:sdf_max_resolution=64,collide_every=1,solver=xpbd") == (
+        "sdf", {"sdf_max_resolution": 64, "collide_every": 1, "solver": "xpbd"})
+    import pytest
+
+    with pytest.raises(ValueError, match="not key=value"):
+        parse_setting("bad:collide_every")
+
+
+def test_exported_config_travels_with_the_tasks():
+    import dataclasses
+    import json
+
+    config = SimConfig(collide_every=5, device="cpu")
+    arrays = tasks_to_arrays({"s": collision_task(_task(), config)})
+    assert config_of(arrays) == SimConfig()  # an export without settings: the defaults
+    arrays["sim_config"] = np.array(json.dumps(dataclasses.asdict(config)))
+    assert config_of(arrays) == config.with_(device="auto")

@@ -86,3 +86,20 @@ def test_collision_free_rotation_follows_the_command():
     assert not r.contact.any() and not r.blown_up
     assert np.abs(r.executed[:, 4:] - traj[:, 4:]).max() < 1e-5
     assert np.degrees(quat_angle(r.executed[:, :4], traj[:, :4])).max() < 0.01
+
+
+def test_contact_buffer_overflow_reruns_the_batch_with_room():
+    """Newton drops contacts beyond its buffer; a batch that overflowed runs again, so a world
+    pressed onto a block gives the same result in a starved batch as alone."""
+    identity = np.array([1.0, 0, 0, 0, 0, 0, 0])
+    box, block = trimesh.creation.box((0.02, 0.02, 0.04)), trimesh.creation.box((0.1, 0.1, 0.05))
+    traj = np.repeat(identity[None], 4, axis=0)
+    traj[:, 6] = np.linspace(0.06, 0.03, 4)  # ends 15 mm into the block
+    task = RolloutTask([block], identity[None].copy(), box, traj, scale=10.0)
+    config = SimConfig(device="cpu", substeps=8, max_substep_motion=10.0)
+    alone = rollout(task, config)
+    starved = rollout_batch([task] * 3, config.with_(contacts_per_world=1))  # room for 3 contacts in all
+    assert alone.contact[-1] and alone.info["peak_contacts"] <= alone.info["contact_capacity"]
+    assert starved[0].info["peak_contacts"] > 3 and starved[0].info["contact_capacity"] > starved[0].info["peak_contacts"]
+    for res in starved:
+        np.testing.assert_array_equal(res.executed, alone.executed)

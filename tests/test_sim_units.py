@@ -10,7 +10,6 @@ from assemblybench.sim.collision_mesh import collision_mesh, surface_hausdorff
 from assemblybench.sim.config import SimConfig
 from assemblybench.sim.rollout import (
     RolloutTask,
-    _blowup_reason,
     _body_q_to_pose,
     commanded_velocities,
     rollout_batch,
@@ -59,18 +58,48 @@ def test_body_q_layout_conversion():
     np.testing.assert_allclose(_body_q_to_pose(np.array([1, 2, 3, 0.1, 0.2, 0.3, 0.9])), [0.9, 0.1, 0.2, 0.3, 1, 2, 3])
 
 
-def test_blowup_reasons():
-    cfg = SimConfig()
-    p = {
-        "scene_centre": np.zeros(3), "scene_size": 10.0, "part_size": 1.0,
-        "verts_sim": np.array([[0.0, 0, 0]]), "commanded_motion": np.array([1.0]),
-    }
+def _record_one_interval(before: np.ndarray, after: np.ndarray, allowed: float, far_limit: float = 30.0):
+    """Run the device's interval check once on the CPU for one world: one vertex at the part's origin."""
+    import warp as wp
+
+    from assemblybench.sim import world_kernels as wk
+
+    to_q = lambda pose: np.r_[pose[4:], pose[1:4], pose[0]].astype(np.float32)  # noqa: E731
+    arr = lambda x, dt: wp.array(np.asarray(x), dtype=dt, device="cpu")  # noqa: E731
+    body_q = arr(to_q(after)[None], wp.transform)
+    history = arr(np.stack([to_q(before), np.zeros(7, np.float32)])[:, None], wp.transform)
+    alive, code, step, moved = (wp.zeros(1, dtype=d, device="cpu") for d in (wp.int32, wp.int32, wp.int32, wp.float32))
+    alive.fill_(1)
+    wp.launch(
+        wk.kernels()["record_interval"], dim=1, device="cpu",
+        inputs=[
+            wp.zeros(1, dtype=wp.int32, device="cpu"), arr([0], wp.int32), body_q,
+            wp.zeros(1, dtype=wp.spatial_vector, device="cpu"), wp.zeros(1, dtype=wp.int32, device="cpu"),
+            arr(np.zeros((1, 3), np.float32), wp.vec3), arr([0], wp.int32), arr([1], wp.int32),
+            arr(np.zeros((1, 3), np.float32), wp.vec3), arr([far_limit], wp.float32), arr([[allowed]], wp.float32),
+            history, wp.zeros((2, 1), dtype=wp.int32, device="cpu"), alive, code, step, moved,
+        ],
+    )
+    recorded = _body_q_to_pose(history.numpy()[1, 0])
+    return int(code.numpy()[0]), recorded, _body_q_to_pose(body_q.numpy()[0])
+
+
+def test_blowup_tests_of_the_interval_kernel():
+    from assemblybench.sim import world_kernels as wk
+
     start = np.array([1.0, 0, 0, 0, 0, 0, 0])
     ok = np.array([1.0, 0, 0, 0, 1.0, 0, 0])
-    assert _blowup_reason(p, start, ok, 0, cfg) is None
-    assert "non-finite" in _blowup_reason(p, start, np.full(7, np.nan), 0, cfg)
-    assert "far outside" in _blowup_reason(p, start, np.array([1.0, 0, 0, 0, 40.0, 0, 0]), 0, cfg)
-    assert "moved" in _blowup_reason(p, start, np.array([1.0, 0, 0, 0, 3.5, 0, 0]), 0, cfg)  # > 3 * 1 + 0.25
+    allowed = 3 * 1.0 + 0.25  # factor x commanded 1.0 + slack x part size 1.0
+    code, recorded, _ = _record_one_interval(start, ok, allowed)
+    assert code == wk.NOT_BLOWN_UP
+    np.testing.assert_allclose(recorded, ok)
+    assert _record_one_interval(start, np.full(7, np.nan), allowed)[0] == wk.NON_FINITE
+    assert _record_one_interval(start, np.array([1.0, 0, 0, 0, 40.0, 0, 0]), allowed)[0] == wk.FAR_OUTSIDE
+    code, recorded, parked = _record_one_interval(start, np.array([1.0, 0, 0, 0, 3.5, 0, 0]), allowed)
+    assert code == wk.JUMPED  # 3.5 > 3.25
+    np.testing.assert_allclose(recorded, start)  # the last sane pose is kept ...
+    np.testing.assert_allclose(parked, start)  # ... and the body is parked there
+    assert "moved 3.5 sim units, commanded 1" in wk.blowup_message(code, 0, 3.5, 1.0)
 
 
 def test_bad_predictions_are_flagged_not_crashed():

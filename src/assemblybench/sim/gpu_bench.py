@@ -10,12 +10,13 @@ Two halves, so that the GPU host needs only numpy, scipy, trimesh, warp and newt
    decimated where ``collision_mesh`` would decimate), so the GPU host
    collides with exactly the triangles the CPU did and never decimates::
 
-       python -m assemblybench.sim.gpu_bench export --dataset DATASET_DIR --out tasks.npz
+       python -m assemblybench.sim.gpu_bench export --dataset DATASET_DIR --config config/config.yaml --out tasks.npz
 
 2. On the GPU host::
 
        python -m assemblybench.sim.gpu_bench bench --tasks tasks.npz --out OUT_DIR \
-           --worlds 1 64 512 2048 --budget-s 300 [--cuda-graph --eager-worlds 1 512]
+           --worlds 1 64 512 2048 --budget-s 300 [--cuda-graph --eager-worlds 1 512] \
+           [--settings exported collide1:collide_every=1 sdf:sdf_max_resolution=64]
 
    times, for each scene, ``n_single`` rollouts one after another and one
    ``rollout_batch`` of N copies of the scene in one model (``batch_size = N``),
@@ -33,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import cProfile
+import dataclasses
 import io
 import json
 import pstats
@@ -156,7 +158,8 @@ def reference_tasks(dataset_root: str | Path | None, n_real: int = 3) -> dict[st
 
 
 def export_tasks(dataset_root, out: str | Path, config: SimConfig, n_real: int = 3) -> dict[str, RolloutResult]:
-    """Write the reference tasks (as collision meshes) and their CPU rollouts to `out` (.npz)."""
+    """Write the reference tasks (as collision meshes), their CPU rollouts and `config` (the
+    settings both devices use) to `out` (.npz)."""
     cpu = config.with_(device="cpu")
     tasks = {n: collision_task(t, cpu) for n, t in reference_tasks(dataset_root, n_real).items()}
     # a mesh still above max_triangles would be decimated again where it is loaded: leave such scenes out
@@ -174,8 +177,33 @@ def export_tasks(dataset_root, out: str | Path, config: SimConfig, n_real: int =
             flush=True,
         )
     Path(out).parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(out, **tasks_to_arrays(tasks, refs))
+    arrays = tasks_to_arrays(tasks, refs)
+    arrays["sim_config"] = np.array(json.dumps(dataclasses.asdict(config)))
+    np.savez_compressed(out, **arrays)
     return refs
+
+
+def config_of(arrays) -> SimConfig:
+    """The exported sim settings (SimConfig's defaults for an export that has none), device auto."""
+    if "sim_config" not in arrays:
+        return SimConfig()
+    return SimConfig.from_dict(json.loads(str(arrays["sim_config"]))).with_(device="auto")
+
+
+def parse_setting(text: str) -> tuple[str, dict]:
+    """``name`` or ``name:key=value,key=value`` -> (name, SimConfig overrides); values are JSON
+    where they parse (numbers, true/false), else strings."""
+    name, _, rest = text.partition(":")
+    overrides = {}
+    for item in filter(None, rest.split(",")):
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ValueError(f"setting {text!r}: {item!r} is not key=value")
+        try:
+            overrides[key] = json.loads(value)
+        except json.JSONDecodeError:
+            overrides[key] = value
+    return name, overrides
 
 
 # ---------------------------------------------------------------- bench (GPU host)
@@ -276,42 +304,61 @@ def table(results: dict, worlds) -> str:
 
 def run_bench(
     tasks_path, out_dir, worlds, n_single: int = 3, budget_s: float = 300.0, profile_worlds: int = 0, scenes=None,
-    cuda_graph: bool = False, eager_worlds=(),
+    cuda_graph: bool = False, eager_worlds=(), settings=("exported",),
 ) -> dict:
+    """Time every scene under every setting (the exported config with a setting's overrides);
+    the budget is shared equally between settings, and within one as `bench_scene` says."""
     import warp as wp
 
-    config = SimConfig()
-    device = resolve_device(config.device)
-    tasks, refs = tasks_from_arrays(np.load(tasks_path))
+    arrays = np.load(tasks_path)
+    base = config_of(arrays)
+    device = resolve_device(base.device)
+    tasks, refs = tasks_from_arrays(arrays)
     if scenes:
         tasks = {n: tasks[n] for n in scenes}
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    info = {"device": device, "device_name": wp.get_device(device).name, "warp": wp.__version__}
-    print(info, flush=True)
-    start = time.perf_counter()
-    rollout_batch([next(iter(tasks.values()))], config, cuda_graph=cuda_graph)  # compile the kernels before the budget's clock starts
-    info["compile_s"] = time.perf_counter() - start
-    print(f"kernels compiled/loaded in {info['compile_s']:.0f} s", flush=True)
-    deadline = time.perf_counter() + budget_s
-    results = {}
-    for i, (name, task) in enumerate(tasks.items()):
-        print(name, flush=True)
-        # the first scene gets 40% of the budget, the others share what is left equally
-        remaining = deadline - time.perf_counter()
-        scene_deadline = time.perf_counter() + remaining * (0.4 if i == 0 else 1.0 / (len(tasks) - i))
-        results[name] = bench_scene(
-            task, refs[name], config, worlds, n_single, scene_deadline, cuda_graph, eager_worlds if i == 0 else ()
-        )
+    info = {"device": device, "device_name": wp.get_device(device).name, "warp": wp.__version__,
+            "exported_config": dataclasses.asdict(base), "settings": {}}
+    print(info["device_name"], flush=True)
+    results: dict = {}
+    start_all = time.perf_counter()
+
+    def save():
         (out_dir / "gpu_bench.json").write_text(json.dumps({"info": info, "results": results}, indent=1, default=str))
-    info["seconds"] = time.perf_counter() - start
-    text = table(results, worlds)
+
+    for j, text in enumerate(settings):
+        name, overrides = parse_setting(text)
+        config = base.with_(**overrides)
+        info["settings"][name] = overrides
+        start = time.perf_counter()
+        rollout_batch([next(iter(tasks.values()))], config, cuda_graph=cuda_graph)  # compile before the clock starts
+        info.setdefault("compile_s", {})[name] = time.perf_counter() - start
+        print(f"[{name}] {overrides}: kernels compiled/loaded in {info['compile_s'][name]:.0f} s", flush=True)
+        remaining_s = budget_s - (time.perf_counter() - start_all)
+        deadline = time.perf_counter() + remaining_s / (len(settings) - j)
+        results[name] = {}
+        for i, (scene, task) in enumerate(tasks.items()):
+            print(f"[{name}] {scene}", flush=True)
+            # the first scene gets 40% of the setting's time, the others share what is left equally
+            remaining = deadline - time.perf_counter()
+            scene_deadline = time.perf_counter() + remaining * (0.4 if i == 0 else 1.0 / (len(tasks) - i))
+            results[name][scene] = bench_scene(
+                task, refs[scene], config, worlds, n_single, scene_deadline, cuda_graph,
+                eager_worlds if i == 0 else (),
+            )
+            save()
+    info["seconds"] = time.perf_counter() - start_all
+    text = "\n\n".join(f"### {name} {info['settings'][name]}\n\n{table(rows, worlds)}" for name, rows in results.items())
     print(text, flush=True)
-    (out_dir / "gpu_bench.md").write_text(f"{info}\n\n{text}\n")
-    (out_dir / "gpu_bench.json").write_text(json.dumps({"info": info, "results": results}, indent=1, default=str))
+    (out_dir / "gpu_bench.md").write_text(f"{info['device_name']}, warp {info['warp']}\n\n{text}\n")
+    save()
     if profile_worlds:
         first = next(iter(tasks.values()))
-        (out_dir / "gpu_profile.txt").write_text(profile_batch(first, config, profile_worlds, cuda_graph=cuda_graph))
+        name, overrides = parse_setting(settings[0])
+        (out_dir / "gpu_profile.txt").write_text(
+            profile_batch(first, base.with_(**overrides), profile_worlds, cuda_graph=cuda_graph)
+        )
     return results
 
 
@@ -322,6 +369,7 @@ def main(argv=None) -> None:
     ex.add_argument("--dataset", default=None, help="dataset folder (assemblies.parquet, trajectories.parquet, meshes/)")
     ex.add_argument("--out", required=True)
     ex.add_argument("--n-real", type=int, default=3)
+    ex.add_argument("--config", default=None, help="project config whose sim section both devices use (default: SimConfig's)")
     be = sub.add_parser("bench", help="time rollouts of the exported tasks")
     be.add_argument("--tasks", required=True)
     be.add_argument("--out", required=True)
@@ -332,13 +380,20 @@ def main(argv=None) -> None:
     be.add_argument("--cuda-graph", action="store_true", help="replay each interval as a CUDA graph")
     be.add_argument("--eager-worlds", type=int, nargs="*", default=[], help="first scene: also time these sizes without graphs")
     be.add_argument("--profile-worlds", type=int, default=0, help="also profile one batch of this many worlds")
+    be.add_argument("--settings", nargs="+", default=["exported"],
+                    help="name or name:key=value,... (SimConfig overrides of the exported config), each timed in turn")
     args = parser.parse_args(argv)
     if args.cmd == "export":
-        export_tasks(args.dataset, args.out, SimConfig(), args.n_real)
+        config = SimConfig()
+        if args.config:
+            from ..config import load_config
+
+            config = SimConfig.from_dict(load_config(args.config).get("sim"))
+        export_tasks(args.dataset, args.out, config, args.n_real)
     else:
         run_bench(
             args.tasks, args.out, args.worlds, args.n_single, args.budget_s, args.profile_worlds, args.scenes,
-            args.cuda_graph, args.eager_worlds,
+            args.cuda_graph, args.eager_worlds, args.settings,
         )
 
 

@@ -42,7 +42,7 @@ def resolve_interpenetrations(
     device = resolve_device(config.device)
     builder = newton.ModelBuilder(gravity=(0.0, 0.0, 0.0))
     cfg = shape_config(config)
-    bank = _MeshBank(config)
+    bank = _MeshBank(config, device)
     bodies = []
     for mesh, pose in zip(meshes, poses):
         body = builder.add_body(xform=_to_newton_transform(scaled_pose(pose, f)))

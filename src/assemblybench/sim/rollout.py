@@ -52,6 +52,13 @@ in a batch.
 Blow-ups (non-finite pose, a pose far outside the scene, or an interval's
 motion far beyond what was commanded) end the rollout: the remaining poses
 repeat the last finite one and ``blown_up`` is set with the reason.
+
+On the device: velocities, recording and blow-up tests run as warp kernels
+(``world_kernels``), so a batch copies nothing to the host until it ends; on
+CUDA one interval can be captured and replayed as a graph (``cuda_graph``).
+Newton drops contacts beyond its buffer's capacity, which would make a world's
+result depend on its batch; the peak contact count is tracked and a batch that
+overflowed runs again with room for it.
 """
 
 from __future__ import annotations
@@ -166,10 +173,14 @@ def shape_config(config: SimConfig):
 class _MeshBank:
     """newton.Mesh objects shared by every world that uses the same (mesh, scale)."""
 
-    def __init__(self, config: SimConfig):
+    def __init__(self, config: SimConfig, device: str = "cpu"):
+        import warp as wp
+
         self.config = config
         self.meshes: dict = {}
-        self.hausdorff: dict = {}
+        # SDFs exist only on CUDA in Newton 1.8 (Mesh.build_sdf raises on the CPU)
+        self.sdf_resolution = config.sdf_max_resolution if wp.get_device(device).is_cuda else 0
+        self.device = device
 
     def get(self, mesh: trimesh.Trimesh, factor: float):
         import newton
@@ -177,9 +188,11 @@ class _MeshBank:
         cm = collision_mesh(mesh, self.config.max_triangles, self.config.max_decimation_error)
         key = (id(cm), float(factor))
         if key not in self.meshes:
-            self.meshes[key] = newton.Mesh(
-                (cm.vertices * factor).astype(np.float32), cm.faces.reshape(-1).astype(np.int32)
-            )
+            nm = newton.Mesh((cm.vertices * factor).astype(np.float32), cm.faces.reshape(-1).astype(np.int32))
+            if self.sdf_resolution:
+                band = self.config.sdf_narrow_band
+                nm.build_sdf(device=self.device, max_resolution=self.sdf_resolution, narrow_band_range=(-band, band), margin=band)
+            self.meshes[key] = nm
         return self.meshes[key], cm
 
 
@@ -191,60 +204,6 @@ def make_solver(model, config: SimConfig):
     if config.solver == "semi_implicit":
         return newton.solvers.SolverSemiImplicit(model)
     raise ValueError(f"sim.solver: unknown solver {config.solver!r}; use 'xpbd' or 'semi_implicit'")
-
-
-def _contact_kernel():
-    import warp as wp
-
-    @wp.kernel
-    def mark_contacts(
-        count: wp.array(dtype=wp.int32),
-        shape0: wp.array(dtype=wp.int32),
-        shape1: wp.array(dtype=wp.int32),
-        point0: wp.array(dtype=wp.vec3),
-        point1: wp.array(dtype=wp.vec3),
-        normal: wp.array(dtype=wp.vec3),
-        margin0: wp.array(dtype=wp.float32),
-        margin1: wp.array(dtype=wp.float32),
-        shape_body: wp.array(dtype=wp.int32),
-        body_q: wp.array(dtype=wp.transform),
-        tolerance: float,
-        flags: wp.array(dtype=wp.int32),
-    ):
-        tid = wp.tid()
-        if tid >= count[0]:
-            return
-        sa = shape0[tid]
-        sb = shape1[tid]
-        if sa < 0 or sb < 0:
-            return
-        ba = shape_body[sa]
-        bb = shape_body[sb]
-        xa = wp.transform_identity()
-        xb = wp.transform_identity()
-        if ba >= 0:
-            xa = body_q[ba]
-        if bb >= 0:
-            xb = body_q[bb]
-        pa = wp.transform_point(xa, point0[tid])
-        pb = wp.transform_point(xb, point1[tid])
-        d = wp.dot(normal[tid], pb - pa) - margin0[tid] - margin1[tid]
-        if d < tolerance:
-            if ba >= 0:
-                flags[ba] = 1
-            if bb >= 0:
-                flags[bb] = 1
-
-    return mark_contacts
-
-
-_KERNELS: dict = {}
-
-
-def mark_contacts_kernel():
-    if "contacts" not in _KERNELS:
-        _KERNELS["contacts"] = _contact_kernel()
-    return _KERNELS["contacts"]
 
 
 # ---------------------------------------------------------------- rollouts
@@ -336,7 +295,7 @@ def _build_model(prepared: list[dict], config: SimConfig, device: str):
 
     builder = newton.ModelBuilder(gravity=(0.0, 0.0, -config.gravity))
     cfg = shape_config(config)
-    bank = _MeshBank(config)
+    bank = _MeshBank(config, device)
     bodies, hausdorff = [], []
     for p in prepared:
         task, f = p["task"], p["factor"]
@@ -373,136 +332,150 @@ def make_inertia_isotropic(model, bodies: list[int]) -> None:
 
 
 def _run_worlds(
-    prepared: list[dict], n_sub: int, T: int, config: SimConfig, cuda_graph: bool = False
+    prepared: list[dict], n_sub: int, T: int, config: SimConfig, cuda_graph: bool = False,
+    contact_capacity: int | None = None,
 ) -> list[RolloutResult]:
+    """One Newton model with a world per prepared task; the whole rollout stays on the device.
+
+    If the contact buffer overflowed (Newton drops contacts beyond its capacity, so a world's
+    result would depend on its batch), the batch runs again with room for the peak count."""
     import newton
     import warp as wp
+
+    from . import world_kernels as wk
 
     device = resolve_device(config.device)
     model, bodies, hausdorff = _build_model(prepared, config, device)
     solver = make_solver(model, config)
-    pipeline = newton.CollisionPipeline(model)
+    if contact_capacity is None and config.contacts_per_world > 0:
+        contact_capacity = config.contacts_per_world * len(prepared)
+    pipeline = newton.CollisionPipeline(model, rigid_contact_max=contact_capacity)
     contacts = pipeline.contacts()
     state0, state1 = model.state(), model.state()
-    com_local = model.body_com.numpy()[bodies].astype(float)
-    velocities = [
-        commanded_velocities(p["traj_sim"], config.dt, com_local[w]) if T > 1 else np.zeros((0, 6))
-        for w, p in enumerate(prepared)
-    ]
     n_worlds = len(prepared)
-    executed = np.zeros((n_worlds, T, 7))
-    executed[:, 0] = np.stack([p["traj_sim"][0] for p in prepared])
-    contact = np.zeros((n_worlds, T), bool)
-    alive = np.ones(n_worlds, bool)
-    reasons: list[str | None] = [None] * n_worlds
-    flags = wp.zeros(model.body_count, dtype=wp.int32, device=device)
-    kernel = mark_contacts_kernel()
+    com_local = model.body_com.numpy()[bodies].astype(float)
+    commanded = np.zeros((max(T - 1, 1), n_worlds, 6), np.float32)
+    allowed = np.zeros((max(T - 1, 1), n_worlds), np.float32)
+    for w, p in enumerate(prepared):
+        if T > 1:
+            commanded[:, w] = commanded_velocities(p["traj_sim"], config.dt, com_local[w])
+            allowed[:, w] = config.blowup_jump_factor * p["commanded_motion"] + config.blowup_jump_slack * p["part_size"]
+    verts, vert_start, vert_count, seen = [], [], [], {}
+    for p in prepared:
+        key = (id(p["task"].moving_mesh), p["factor"])
+        if key not in seen:
+            seen[key] = (sum(len(v) for v in verts), len(p["verts_sim"]))
+            verts.append(p["verts_sim"])
+        vert_start.append(seen[key][0])
+        vert_count.append(seen[key][1])
+
+    def dev(array, dtype):
+        return wp.array(np.ascontiguousarray(array), dtype=dtype, device=device)
+
+    history_np = np.zeros((T, n_worlds, 7), np.float32)
+    history_np[0] = state0.body_q.numpy()[bodies]
+    arrays = {
+        "step": wp.zeros(1, dtype=wp.int32, device=device),
+        "commanded": dev(commanded, wp.float32),
+        "bodies": dev(bodies.astype(np.int32), wp.int32),
+        "alive": dev(np.ones(n_worlds, np.int32), wp.int32),
+        "flags": wp.zeros(model.body_count, dtype=wp.int32, device=device),
+        "peak": wp.zeros(1, dtype=wp.int32, device=device),
+        "verts": dev(np.concatenate(verts).astype(np.float32), wp.vec3),
+        "vert_start": dev(np.array(vert_start, np.int32), wp.int32),
+        "vert_count": dev(np.array(vert_count, np.int32), wp.int32),
+        "centre": dev(np.stack([p["scene_centre"] for p in prepared]).astype(np.float32), wp.vec3),
+        "far_limit": dev(np.array([config.blowup_far_factor * p["scene_size"] for p in prepared], np.float32), wp.float32),
+        "allowed": dev(allowed, wp.float32),
+        "history": dev(history_np, wp.transform),
+        "contact": wp.zeros((T, n_worlds), dtype=wp.int32, device=device),
+        "fail_code": wp.zeros(n_worlds, dtype=wp.int32, device=device),
+        "fail_step": wp.zeros(n_worlds, dtype=wp.int32, device=device),
+        "fail_moved": wp.zeros(n_worlds, dtype=wp.float32, device=device),
+    }
+    a = arrays
+    kern = wk.kernels()
     h = config.dt / n_sub
     tol = float(config.contact_tolerance)
 
-    def interval(state0, state1):
-        """`n_sub` substeps of one interval; returns the states swapped back (n_sub even: unchanged)."""
+    def interval():
+        """Interval `step`: velocities, `n_sub` substeps, record; the states end where they began
+        when `n_sub` is even (what lets CUDA replay the interval as a graph)."""
+        s0, s1 = state0, state1
+        wp.launch(kern["set_velocities"], dim=n_worlds, inputs=[a["step"], a["commanded"], a["bodies"], a["alive"], s0.body_qd], device=device)
         for s in range(n_sub):
-            state0.clear_forces()
+            s0.clear_forces()
             if s % config.collide_every == 0:
-                pipeline.collide(state0, contacts)
-            solver.step(state0, state1, None, contacts, h)
-            state0, state1 = state1, state0
+                pipeline.collide(s0, contacts)
+            solver.step(s0, s1, None, contacts, h)
+            s0, s1 = s1, s0
             wp.launch(
-                kernel,
+                kern["mark_contacts"],
                 dim=contacts.rigid_contact_max,
                 inputs=[
-                    contacts.rigid_contact_count,
-                    contacts.rigid_contact_shape0,
-                    contacts.rigid_contact_shape1,
-                    contacts.rigid_contact_point0,
-                    contacts.rigid_contact_point1,
-                    contacts.rigid_contact_normal,
-                    contacts.rigid_contact_margin0,
-                    contacts.rigid_contact_margin1,
-                    model.shape_body,
-                    state0.body_q,
-                    tol,
-                    flags,
+                    contacts.rigid_contact_count, contacts.rigid_contact_shape0, contacts.rigid_contact_shape1,
+                    contacts.rigid_contact_point0, contacts.rigid_contact_point1, contacts.rigid_contact_normal,
+                    contacts.rigid_contact_margin0, contacts.rigid_contact_margin1, model.shape_body, s0.body_q,
+                    tol, a["flags"], a["peak"],
                 ],
                 device=device,
             )
-        return state0, state1
+        wp.launch(
+            kern["record_interval"],
+            dim=n_worlds,
+            inputs=[
+                a["step"], a["bodies"], s0.body_q, s0.body_qd, a["flags"], a["verts"], a["vert_start"], a["vert_count"],
+                a["centre"], a["far_limit"], a["allowed"], a["history"], a["contact"], a["alive"], a["fail_code"],
+                a["fail_step"], a["fail_moved"],
+            ],
+            device=device,
+        )
+        wp.launch(kern["advance"], dim=1, inputs=[a["step"]], device=device)
+        return s0, s1
 
-    # On CUDA one interval's kernels are captured once as a graph and replayed: the same
-    # kernels on the same buffers (an even substep count leaves the state buffers where they
-    # started), without Python's per-launch cost. The host still sets velocities between intervals.
+    # an odd substep count leaves the states swapped: such rollouts run eagerly and swap on the host
     use_graph = cuda_graph and wp.get_device(device).is_cuda and n_sub % 2 == 0
     graph, graph_error = None, None
-    for k in range(T - 1):
-        qd = state0.body_qd.numpy()
-        q = state0.body_q.numpy()
-        for w in range(n_worlds):
-            b = bodies[w]
-            if not alive[w]:
-                qd[b] = 0.0
-                continue
-            v_com, omega = velocities[w][k, :3], velocities[w][k, 3:]
-            qd[b, :3] = v_com
-            qd[b, 3:] = omega
-        state0.body_qd.assign(qd.astype(np.float32))
-        flags.zero_()
-        if graph is None and use_graph:
-            try:
-                with wp.ScopedCapture(device=device) as capture:
-                    interval(state0, state1)
-                graph = capture.graph
-            except Exception as exc:  # noqa: BLE001 -- a step that cannot be captured runs eagerly
-                use_graph, graph_error = False, f"{type(exc).__name__}: {exc}"
+    if use_graph and T > 1:
+        try:
+            with wp.ScopedCapture(device=device) as capture:
+                interval()
+            graph = capture.graph
+        except Exception as exc:  # noqa: BLE001 -- a step that cannot be captured runs eagerly
+            graph_error = f"{type(exc).__name__}: {exc}"
+    for _ in range(T - 1):
         if graph is not None:
-            wp.capture_launch(graph)  # nothing ran during the capture: this runs interval k
+            wp.capture_launch(graph)  # nothing ran during the capture: this is interval k
         else:
-            state0, state1 = interval(state0, state1)
-        q = _body_q_to_pose(state0.body_q.numpy()[bodies])
-        touched = flags.numpy()[bodies] > 0
-        for w in range(n_worlds):
-            if not alive[w]:
-                executed[w, k + 1] = executed[w, k]
-                continue
-            executed[w, k + 1] = q[w]
-            contact[w, k + 1] = touched[w]
-            reason = _blowup_reason(prepared[w], executed[w, k], q[w], k, config)
-            if reason is not None:
-                alive[w] = False
-                reasons[w] = reason
-                executed[w, k + 1] = executed[w, k]  # keep the last sane pose
-                # park the body: zero velocity and its last sane pose
-                qq = state0.body_q.numpy()
-                last = executed[w, k]
-                qq[bodies[w]] = [*last[4:], last[1], last[2], last[3], last[0]]
-                state0.body_q.assign(qq)
+            state0, state1 = interval()
 
+    peak = int(a["peak"].numpy()[0])
+    if peak > contacts.rigid_contact_max:
+        return _run_worlds(prepared, n_sub, T, config, cuda_graph, contact_capacity=int(1.25 * peak) + 64)
+    history = _body_q_to_pose(a["history"].numpy().reshape(T, n_worlds, 7))
+    contact = a["contact"].numpy().astype(bool)
+    alive = a["alive"].numpy().astype(bool)
+    codes, steps, moved = a["fail_code"].numpy(), a["fail_step"].numpy(), a["fail_moved"].numpy()
+    info = {"cuda_graph": graph is not None, "contact_capacity": int(contacts.rigid_contact_max), "peak_contacts": peak}
+    if graph_error:
+        info["cuda_graph_error"] = graph_error
     results = []
     for w, p in enumerate(prepared):
-        ex = executed[w].copy()
+        ex = history[:, w].astype(float)
+        ex[0] = p["traj_sim"][0]
         ex[:, 4:] /= p["factor"]
         ex[:, :4] = quat_normalize(ex[:, :4])
+        k = int(steps[w])
+        reason = None if alive[w] else wk.blowup_message(int(codes[w]), k, float(moved[w]), float(p["commanded_motion"][k]))
         results.append(
             RolloutResult(
                 executed=ex,
-                contact=contact[w],
+                contact=contact[:, w],
                 blown_up=not alive[w],
-                reason=reasons[w],
+                reason=reason,
                 substeps=n_sub,
                 collision_hausdorff=hausdorff[w],
-                info={"cuda_graph": graph is not None, **({"cuda_graph_error": graph_error} if graph_error else {})},
+                info=dict(info),
             )
         )
     return results
-
-
-def _blowup_reason(p: dict, before: np.ndarray, after: np.ndarray, k: int, config: SimConfig) -> str | None:
-    if not np.all(np.isfinite(after)):
-        return f"non-finite pose after interval {k}"
-    if np.linalg.norm(after[4:] - p["scene_centre"]) > config.blowup_far_factor * p["scene_size"]:
-        return f"pose far outside the scene after interval {k}"
-    moved = float(vertex_motion(p["verts_sim"], np.stack([before, after]))[0])
-    allowed = config.blowup_jump_factor * p["commanded_motion"][k] + config.blowup_jump_slack * p["part_size"]
-    if moved > allowed:
-        return f"interval {k} moved {moved:.3g} sim units, commanded {p['commanded_motion'][k]:.3g}"
-    return None
