@@ -131,7 +131,8 @@ def tasks_from_arrays(arrays) -> tuple[dict[str, RolloutTask], dict[str, dict]]:
 
 def reference_tasks(dataset_root: str | Path | None, n_real: int = 3) -> dict[str, RolloutTask]:
     """Peg in hole (straight: inserts; 5 mm off axis: blocked on the block's top face) and up to
-    `n_real` real steps with fixed parts from the dataset's true trajectories (first assemblies)."""
+    `n_real` real steps with fixed parts from the dataset's true trajectories (the last step of
+    the first assembly of each family, test split first)."""
     from .scenes import peg_in_hole_task
 
     tasks = {
@@ -145,7 +146,10 @@ def reference_tasks(dataset_root: str | Path | None, n_real: int = 3) -> dict[st
 
     dataset = Dataset(dataset_root)
     traj = dataset.trajectories
-    for aid in sorted(traj.assembly_id.unique()):
+    # test-split assemblies (the ones the evaluation replays), one per family
+    assemblies = dataset.assemblies.sort_values(["split", "assembly_id"], key=lambda c: c.ne("test") if c.name == "split" else c)
+    first_of_family = assemblies.drop_duplicates("family").assembly_id
+    for aid in [a for a in first_of_family if a in set(traj.assembly_id)]:
         if sum(1 for n in tasks if not n.startswith("peg")) >= n_real:
             break
         # the last step of each assembly: the most fixed parts to collide with
@@ -322,7 +326,7 @@ def run_bench(
             "exported_config": dataclasses.asdict(base), "settings": {}}
     print(info["device_name"], flush=True)
     results: dict = {}
-    start_all = time.perf_counter()
+    start_all, compiling = time.perf_counter(), 0.0  # the budget is for timing; compiling is outside it
 
     def save():
         (out_dir / "gpu_bench.json").write_text(json.dumps({"info": info, "results": results}, indent=1, default=str))
@@ -332,10 +336,17 @@ def run_bench(
         config = base.with_(**overrides)
         info["settings"][name] = overrides
         start = time.perf_counter()
-        rollout_batch([next(iter(tasks.values()))], config, cuda_graph=cuda_graph)  # compile before the clock starts
+        try:
+            rollout_batch([next(iter(tasks.values()))], config, cuda_graph=cuda_graph)  # compile before the clock starts
+        except Exception as exc:  # noqa: BLE001 -- a setting this device cannot run is recorded, the rest go on
+            info.setdefault("errors", {})[name] = f"{type(exc).__name__}: {exc}"[:500]
+            print(f"[{name}] failed: {info['errors'][name]}", flush=True)
+            compiling += time.perf_counter() - start
+            continue
         info.setdefault("compile_s", {})[name] = time.perf_counter() - start
+        compiling += info["compile_s"][name]
         print(f"[{name}] {overrides}: kernels compiled/loaded in {info['compile_s'][name]:.0f} s", flush=True)
-        remaining_s = budget_s - (time.perf_counter() - start_all)
+        remaining_s = budget_s - (time.perf_counter() - start_all - compiling)
         deadline = time.perf_counter() + remaining_s / (len(settings) - j)
         results[name] = {}
         for i, (scene, task) in enumerate(tasks.items()):
