@@ -235,7 +235,7 @@ def bench_scene(
     cuda_graph: bool = False, eager_worlds=(),
 ) -> dict:
     """Timings of one scene; stops growing the batch when the next size would pass `deadline`
-    (sizes up to 64 always run: there the time hardly grows with the number of worlds).
+    (predicted linearly from the last batch of at least 64 worlds; smaller ones always run).
     `eager_worlds`: batch sizes also timed without CUDA graphs, for comparison."""
     res = rollout_batch([task], config, cuda_graph=cuda_graph)[0]  # compile / load kernels outside the clock
     row = {"n_triangles": int(len(task.moving_mesh.faces) + sum(len(m.faces) for m in task.fixed_meshes))}
@@ -249,7 +249,8 @@ def bench_scene(
     row["batched"] = {}
     last = None  # (n, seconds)
     for n in worlds:
-        if n > 64 and last is not None and time.perf_counter() + last[1] * n / last[0] > deadline:
+        # predict from a batch of at least 64 worlds only: below that the time hardly grows with n
+        if n > 64 and last is not None and last[0] >= 64 and time.perf_counter() + last[1] * n / last[0] > deadline:
             row["batched"][str(n)] = {"skipped": "predicted past the time budget"}
             continue
         try:
