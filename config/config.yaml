@@ -73,14 +73,14 @@ sim:
   kf: 0.0
   mu: 0.0
   restitution: 0.0
-  thickness: 1.0e-5
+  thickness: -0.005    # Newton's margin; the paper's 1e-5 blocks 10 % of true steps that slide face to face (README)
   gap: 0.02
   friction_override: false
   unit_length: 10.0
   max_triangles: 2500
   max_decimation_error: 0.01
   max_substep_motion: 0.02
-  collide_every: 5      # on peg-in-hole scenes: the outcomes of every substep at a third of the cost
+  collide_every: 1      # stale contacts (every 5) block parts sliding along a face
   batch_size: 16
   split: test
   chunk_assemblies: 2

@@ -71,7 +71,7 @@ sim:
   kf: 0.0
   mu: 0.0
   restitution: 0.0
-  thickness: 1.0e-5
+  thickness: -0.005    # Newton's margin; the paper's 1e-5 blocks 10 % of true steps that slide face to face (README)
   gap: 0.02
   friction_override: false
   unit_length: 10.0
