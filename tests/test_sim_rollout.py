@@ -103,3 +103,21 @@ def test_contact_buffer_overflow_reruns_the_batch_with_room():
     assert starved[0].info["peak_contacts"] > 3 and starved[0].info["contact_capacity"] > starved[0].info["peak_contacts"]
     for res in starved:
         np.testing.assert_array_equal(res.executed, alone.executed)
+
+
+def test_project_settings_keep_the_peg_out_of_the_wall_and_let_it_into_its_hole():
+    """The default config's simulator settings (negative margin, collision every substep): the
+    same reference outcomes as the paper's margin."""
+    from pathlib import Path
+
+    from assemblybench.config import load_config
+
+    config = SimConfig.from_dict(load_config(str(Path(__file__).resolve().parents[1] / "config" / "config.yaml"))["sim"])
+    config = config.with_(device="cpu")
+    straight, off5 = peg_in_hole_task(), peg_in_hole_task(offset=(0.005, 0, 0))
+    wall = peg_in_hole_task()
+    wall.trajectory = insertion_trajectory(wall.trajectory[-1], lift=(-0.2, 0, 0), offset=(0.1, 0, 0.01))
+    r_straight, r_off5, r_wall = rollout_batch([straight, off5, wall], config)
+    assert final_error(straight, r_straight.executed[-1]) < 1e-4
+    assert final_error(off5, r_off5.executed[-1]) == pytest.approx(0.045, abs=0.003)
+    assert not r_wall.blown_up and r_wall.executed[-1, 4] < -0.05 + 0.015 + 1e-3
