@@ -83,7 +83,7 @@ sim:
   collide_every: 1      # stale contacts (every 5) block parts sliding along a face
   batch_size: 16
   split: test
-  chunk_assemblies: 2
+  chunk_assemblies: 1   # one per chunk: the two workers stay busy on the 6 test assemblies
   workers: 2
 
 sim_experiments:      # friction ablation and physics post-processing (appendix)

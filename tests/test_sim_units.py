@@ -98,7 +98,8 @@ def test_blowup_tests_of_the_interval_kernel():
     code, recorded, parked = _record_one_interval(start, np.array([1.0, 0, 0, 0, 3.5, 0, 0]), allowed)
     assert code == wk.JUMPED  # 3.5 > 3.25
     np.testing.assert_allclose(recorded, start)  # the last sane pose is kept ...
-    np.testing.assert_allclose(parked, start)  # ... and the body is parked there
+    np.testing.assert_allclose(parked[:4], start[:4])  # ... and the body parked far out of the scene
+    assert np.all(parked[4:] - start[4:] > 1e3)
     assert "moved 3.5 sim units, commanded 1" in wk.blowup_message(code, 0, 3.5, 1.0)
 
 

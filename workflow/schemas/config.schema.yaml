@@ -291,6 +291,7 @@ properties:
       blowup_jump_slack: {type: number, minimum: 0, default: 0.25, description: "See blowup_jump_factor (fraction of the part's diagonal)."}
       blowup_far_factor: {type: number, exclusiveMinimum: 0, default: 3.0, description: "A pose farther than this x scene size from the scene centre counts as a blow-up."}
       batch_size: {type: integer, minimum: 1, default: 64, description: "Worlds (rollouts) per Newton model."}
+      deterministic_contacts: {type: boolean, default: true, description: "Newton's deterministic contact reduction (CollisionPipeline(deterministic=True)). Without it a contact-heavy world's result depends on the other worlds of its batch (measured: up to 0.3 m apart on a real predicted step); costs about 1.4x on the CPU."}
       contacts_per_world: {type: integer, minimum: 0, default: 0, description: "Rigid-contact buffer per world; 0 uses Newton's estimate. A batch whose contacts overflow the buffer runs again with room for them."}
       sdf_max_resolution: {type: integer, minimum: 0, multipleOf: 8, default: 0, description: "On CUDA, collide meshes against sparse signed-distance fields of this resolution (Newton's Mesh.build_sdf); 0 uses the meshes' BVHs (the only choice on the CPU)."}
       sdf_narrow_band: {type: number, exclusiveMinimum: 0, default: 0.1, description: "Half-width of the SDF narrow band, simulation units."}

@@ -70,6 +70,7 @@ class SimConfig:
     blowup_jump_slack: float = 0.25
     blowup_far_factor: float = 3.0  # farther than factor * scene size from the scene centre: blown up
     batch_size: int = 64  # worlds per Newton model
+    deterministic_contacts: bool = True  # Newton's order-independent contact reduction: a world's result does not depend on its batch
     contacts_per_world: int = 0  # rigid-contact buffer per world; 0: Newton's estimate (grown on overflow either way)
     sdf_max_resolution: int = 0  # CUDA only: collide against sparse SDFs of this resolution (multiple of 8); 0: mesh BVHs
     sdf_narrow_band: float = 0.1  # SDF narrow band half-width, simulation units

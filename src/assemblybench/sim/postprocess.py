@@ -50,7 +50,7 @@ def resolve_interpenetrations(
         bodies.append(body)
     model = builder.finalize(device=device)
     solver = make_solver(model, config)
-    pipeline = newton.CollisionPipeline(model)
+    pipeline = newton.CollisionPipeline(model, deterministic=config.deterministic_contacts)
     contacts = pipeline.contacts()
     s0, s1 = model.state(), model.state()
     h = config.resolve_dt / config.resolve_steps

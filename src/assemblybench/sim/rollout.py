@@ -56,9 +56,12 @@ repeat the last finite one and ``blown_up`` is set with the reason.
 On the device: velocities, recording and blow-up tests run as warp kernels
 (``world_kernels``), so a batch copies nothing to the host until it ends; on
 CUDA one interval can be captured and replayed as a graph (``cuda_graph``).
-Newton drops contacts beyond its buffer's capacity, which would make a world's
-result depend on its batch; the peak contact count is tracked and a batch that
-overflowed runs again with room for it.
+Two things would make a world's result depend on the other worlds of its batch
+(and so on ``batch_size`` and chunking): the order in which Newton reduces the
+batch's contacts, which on contact-heavy steps amplifies into different
+outcomes (fixed by its deterministic reduction, ``deterministic_contacts``), and
+contacts dropped beyond the buffer's capacity (the peak count is tracked and a
+batch that overflowed runs again with room for it).
 """
 
 from __future__ import annotations
@@ -349,7 +352,9 @@ def _run_worlds(
     solver = make_solver(model, config)
     if contact_capacity is None and config.contacts_per_world > 0:
         contact_capacity = config.contacts_per_world * len(prepared)
-    pipeline = newton.CollisionPipeline(model, rigid_contact_max=contact_capacity)
+    pipeline = newton.CollisionPipeline(
+        model, rigid_contact_max=contact_capacity, deterministic=config.deterministic_contacts
+    )
     contacts = pipeline.contacts()
     state0, state1 = model.state(), model.state()
     n_worlds = len(prepared)

@@ -15,8 +15,9 @@ A blow-up is, in this order of tests:
    (``blowup_jump_factor`` x the commanded displacement + ``blowup_jump_slack``
    x the part's size, precomputed per interval on the host).
 
-A blown-up world is parked at its last sane pose with zero velocity; its
-remaining poses repeat that pose and its contacts stay unflagged.
+A blown-up world's remaining poses repeat its last sane pose and its contacts
+stay unflagged; its part is parked far outside the scene with zero velocity,
+so that (often deep in a fixed part when it blew up) it costs no more contacts.
 """
 
 # no `from __future__ import annotations`: warp reads the kernels' annotations as objects
@@ -98,6 +99,11 @@ def _build() -> dict:
                 flags[bb] = 1
 
     @wp.func
+    def parked(x: wp.transform):
+        """`x` moved far out of any scene (scenes span about 10 simulation units)."""
+        return wp.transform(wp.transform_get_translation(x) + wp.vec3(1.0e4, 1.0e4, 1.0e4), wp.transform_get_rotation(x))
+
+    @wp.func
     def finite_transform(x: wp.transform):
         p = wp.transform_get_translation(x)
         q = wp.transform_get_rotation(x)
@@ -130,7 +136,7 @@ def _build() -> dict:
         before = history[k, w]
         if alive[w] == 0:
             history[k + 1, w] = before
-            body_q[b] = before
+            body_q[b] = parked(before)
             body_qd[b] = wp.spatial_vector(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
             flags[b] = 0
             return
@@ -156,8 +162,8 @@ def _build() -> dict:
         fail_code[w] = code
         fail_step[w] = k
         fail_moved[w] = moved
-        history[k + 1, w] = before  # keep the last sane pose, and park the body there
-        body_q[b] = before
+        history[k + 1, w] = before  # keep the last sane pose
+        body_q[b] = parked(before)
         body_qd[b] = wp.spatial_vector(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
     @wp.kernel
