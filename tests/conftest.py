@@ -1,4 +1,5 @@
-"""Shared test fixtures: where the real example assemblies live, and a one-step peg-in-hole dataset."""
+"""Shared test fixtures: where the real example assemblies live, the project's default config,
+and a one-step peg-in-hole dataset."""
 
 from __future__ import annotations
 
@@ -7,6 +8,14 @@ from pathlib import Path
 import pytest
 
 REAL_ASSEMBLIES = Path(__file__).resolve().parents[2] / "shared" / "real_assemblies"
+DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "config" / "config.yaml"
+
+
+def default_config() -> dict:
+    """config/config.yaml, validated and with the schema's defaults filled in."""
+    from assemblybench.config import load_config
+
+    return load_config(str(DEFAULT_CONFIG))
 
 
 @pytest.fixture(scope="session")

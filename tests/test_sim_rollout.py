@@ -108,12 +108,9 @@ def test_contact_buffer_overflow_reruns_the_batch_with_room():
 def test_project_settings_keep_the_peg_out_of_the_wall_and_let_it_into_its_hole():
     """The default config's simulator settings (negative margin, collision every substep): the
     same reference outcomes as the paper's margin."""
-    from pathlib import Path
+    from conftest import default_config
 
-    from assemblybench.config import load_config
-
-    config = SimConfig.from_dict(load_config(str(Path(__file__).resolve().parents[1] / "config" / "config.yaml"))["sim"])
-    config = config.with_(device="cpu")
+    config = SimConfig.from_dict(default_config()["sim"]).with_(device="cpu")
     straight, off5 = peg_in_hole_task(), peg_in_hole_task(offset=(0.005, 0, 0))
     wall = peg_in_hole_task()
     wall.trajectory = insertion_trajectory(wall.trajectory[-1], lift=(-0.2, 0, 0), offset=(0.1, 0, 0.01))

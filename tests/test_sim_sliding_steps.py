@@ -11,8 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+from conftest import default_config
 
-from assemblybench.config import dataclass_from, load_config
+from assemblybench.config import dataclass_from
 from assemblybench.dataset import DatasetConfig, Source, build_one
 from assemblybench.io import schema
 from assemblybench.planning import PlannerConfig, TrajectoryConfig
@@ -21,7 +22,7 @@ from assemblybench.sim.rollout import RolloutTask, rollout_batch
 from assemblybench.sim.scenes import final_error
 
 pytestmark = pytest.mark.slow
-CONFIG = load_config(str(Path(__file__).resolve().parents[1] / "config" / "config.yaml"))
+CONFIG = default_config()
 
 # (assembly id and seed as the default dataset draws them, the step that slides)
 SLIDING_STEPS = [("brackets_on_rail", "brackets_on_rail_00037", 784068100, 4), ("wheel_axle", "wheel_axle_00035", 2001582931, 3)]
