@@ -85,6 +85,7 @@ sim:
   workers: 1
 
 sim_experiments:      # friction ablation and physics post-processing (appendix)
+  friction_thickness: 1.0e-5   # the friction replays use the paper's margin: under a negative one friction has nothing to act on
   offset_fraction: 0.005   # sideways start offset of the perturbed replay, share of the assembly size
   postprocess_variant: assemblydyno
   postprocess_setting: gt_order

@@ -53,6 +53,9 @@ class SimExperimentsConfig:
     """Mirrors ``sim_experiments:`` in config/config.yaml."""
 
     offset_fraction: float = 0.005  # sideways start offset of the friction variant, share of the assembly size
+    # margin (sim units) of the friction ablation's replays; None: sim.thickness. The paper's 1e-5 by
+    # default: under a negative margin touching faces carry no force, so friction has nothing to act on
+    friction_thickness: float | None = 1.0e-5
     postprocess_variant: str = "assemblydyno"  # predictions whose final poses are post-processed
     postprocess_setting: str = "gt_order"
 

@@ -1,12 +1,13 @@
 # The simulator experiments of the appendix: the friction ablation (true
 # trajectories replayed with and without friction, from true and from offset
-# starts) and the physics post-processing of predicted final poses. Included
+# starts, all at sim_experiments.friction_thickness) and the physics
+# post-processing of predicted final poses. Included
 # before rules/report.smk, which reads REPORT_EXTRA_INPUTS.
 
 POSTPROCESS_VARIANT = config["sim_experiments"]["postprocess_variant"]
 POSTPROCESS_SETTING = config["sim_experiments"]["postprocess_setting"]
 FRICTION_ARMS = {  # arm -> rollouts of the true trajectories
-    "no_friction": f"{RESULTS}/simulation/ground_truth.parquet",  # rule simulate_ground_truth
+    "no_friction": f"{RESULTS}/simulation/ground_truth_no_friction.parquet",
     "friction": f"{RESULTS}/simulation/ground_truth_friction.parquet",
     "no_friction_offset": f"{RESULTS}/simulation/ground_truth_no_friction_offset.parquet",
     "friction_offset": f"{RESULTS}/simulation/ground_truth_friction_offset.parquet",
@@ -29,14 +30,13 @@ rule simulate_gt_arm:
     output:
         f"{RESULTS}/simulation/ground_truth_{{arm}}.parquet",
     wildcard_constraints:
-        arm="friction|no_friction_offset|friction_offset",
+        arm="no_friction|friction|no_friction_offset|friction_offset",
     log:
         f"{LOGS}/simulate_gt_arm/{{arm}}.log",
     benchmark:
         f"{BENCH}/simulate_gt_arm/{{arm}}.tsv"
     params:
-        # the offset settings only matter to the offset arms
-        config=lambda wildcards: stage_config("sim", "sim_experiments") if wildcards.arm.endswith("_offset") else stage_config("sim"),
+        config=stage_config("sim", "sim_experiments"),  # the arms' margin and offset live in sim_experiments
         code=code_digest("sim", "sim_experiments", "stages/simulate", "stages/sim_experiments", "io"),
         flags=lambda wildcards: _arm_flags(wildcards.arm),
         dataset=DATASET,

@@ -307,6 +307,10 @@ properties:
     additionalProperties: false
     description: The simulator experiments of the appendix (friction ablation, physics post-processing of final poses).
     properties:
+      friction_thickness:
+        type: ["number", "null"]
+        default: 1.0e-5
+        description: "Newton margin (simulation units) of every friction-ablation replay; null uses sim.thickness. Default: the paper's 1e-5, because under a negative sim.thickness touching faces carry no contact force and friction has nothing to act on."
       offset_fraction:
         type: number
         minimum: 0

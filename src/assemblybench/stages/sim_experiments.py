@@ -150,6 +150,9 @@ def run_simulate_arm(args) -> int:
     fraction = xcfg.offset_fraction if args.offset else 0.0
     log.info("replay of the true trajectories: friction %s, start offset %.3g of the assembly size",
              "on" if args.friction else "off", fraction)
+    if xcfg.friction_thickness is not None:
+        sim_cfg = sim_cfg.with_(thickness=xcfg.friction_thickness)
+    log.info("margin (sim.thickness) of this replay: %g", sim_cfg.thickness)
     simulate_arm(args.dataset, args.out, sim_cfg, args.friction, fraction, seed)
     return 0
 
