@@ -75,6 +75,18 @@ def test_identical_parts_are_interchangeable_in_the_order():
     assert kendall_tau([0, 1, 2, 3], [1, 0, 2, 3], groups) == pytest.approx(2 / 3)
 
 
+def test_group_aware_and_plain_tau_on_a_swap_of_identical_parts():
+    # parts 1 and 2 identical; predicted steps (1, 2, 0, 3): part 0 comes after part 2
+    # and the identical pair is swapped. Pairs (i < j) in true order:
+    #   plain: (0,1) C, (0,2) D, (0,3) C, (1,2) D, (1,3) C, (2,3) C -> (4 - 2) / 6 = 1/3
+    #   grouped: the pair's true steps go to part 2 then part 1, true = (0, 2, 1, 3):
+    #            only (0,2) stays discordant -> (5 - 1) / 6 = 2/3
+    groups = np.array([0, 1, 1, 2])
+    pred = [1, 2, 0, 3]
+    assert kendall_tau([0, 1, 2, 3], pred) == pytest.approx(1 / 3)
+    assert kendall_tau([0, 1, 2, 3], pred, groups) == pytest.approx(2 / 3)
+
+
 def test_quantiles_of_a_known_list():
     np.testing.assert_allclose(quantiles([5, 1, 3, 2, 4]), [2, 3, 4])
     np.testing.assert_allclose(quantiles([1, 2, 3, 4]), [1.75, 2.5, 3.25])

@@ -110,6 +110,9 @@ def test_evaluate_stage_end_to_end(tables):
     assert agg(m, "standard", "kd", assembly_id="B") == 0.0
     assert agg(m, "standard", "pa") == 0.5 and agg(m, "standard", "sr") == 0.5
     assert agg(m, "standard", "kd") == pytest.approx(0.5)
+    # plain tau on A: bolt1 predicted at step 2, bolt2 at 1: (2 - 1) / 3 = 1/3; B: 0
+    assert agg(m, "standard", "kd_plain", assembly_id="A") == pytest.approx(1 / 3)
+    assert agg(m, "standard", "kd_plain") == pytest.approx(1 / 6)
     assert agg(m, "standard", "n_missing_parts") == 2 and agg(m, "standard", "n_parts") == 5
     assert agg(m, "standard", "scd", assembly_id="A") == pytest.approx(0.0, abs=1e-12)
     assert per_part(m, "standard", "pred_step", "A", "bolt1") == 2
@@ -122,8 +125,17 @@ def test_evaluate_stage_end_to_end(tables):
     assert per_part(m, "standard", "sim_part_correct", "A", "bolt1") == 0.0
     assert agg(m, "standard", "sim_pa", assembly_id="A") == pytest.approx(2 / 3)
     assert agg(m, "standard", "sim_pa") == pytest.approx(1 / 3) and agg(m, "standard", "sim_sr") == 0.0
-    # FCD over the 5 parts: [0, 0, 2e-4, inf, inf] (B has no rollouts)
-    assert agg(m, "standard", "fcd_q25") == pytest.approx(0.0, abs=1e-12) and agg(m, "standard", "fcd_q50") == pytest.approx(2e-4)
+    assert per_part(m, "standard", "sim_failed", "A", "bolt1") == 1.0 and per_part(m, "standard", "sim_failed", "A", "base") == 0.0
+    # FCD over the 5 parts (B has no rollouts: inf), bolt1 blown up:
+    #   headline, bolt1 as failed: sorted [0, 2e-4, inf, inf, inf]
+    #   executed, bolt1 on its (exact) poses: sorted [0, 0, 2e-4, inf, inf]
+    assert agg(m, "standard", "fcd_q25") == pytest.approx(2e-4) and agg(m, "standard", "fcd_q50") == np.inf
+    assert agg(m, "standard", "fcd_q25_executed") == pytest.approx(0.0, abs=1e-12)
+    assert agg(m, "standard", "fcd_q50_executed") == pytest.approx(2e-4)
+    assert agg(m, "standard", "acd_q25") == pytest.approx(2e-4) and agg(m, "standard", "acd_q25_executed") == pytest.approx(0.0, abs=1e-12)
+    # per category: translational = the two bolts, one blown up
+    assert agg(m, "standard", "mfcd", category="translational") == np.inf
+    assert agg(m, "standard", "mfcd_executed", category="translational") == pytest.approx(0.0, abs=1e-12)
     assert agg(m, "standard", "n_failed_rollouts") == 3
     assert agg(m, "standard", "pa", category="translational") == 1.0
     assert agg(m, "standard", "pa", category="insertion") == 0.0
@@ -151,16 +163,17 @@ def test_evaluate_gt_sim_lists_exceptions(tables):
             traj = traj.copy()
             if pid == "plate":
                 traj[:, 5] += 0.05  # stuck 5 cm short: fails
-            rows += pose_rows(aid, step, pid, traj, variant="ground_truth", setting="gt_order", contact=False, blown_up=False)
+            # bolt2 ends exact but was flagged as blown up: a failure all the same
+            rows += pose_rows(aid, step, pid, traj, variant="ground_truth", setting="gt_order", contact=False, blown_up=pid == "bolt2")
     schema.write_table(pd.DataFrame(rows), tables / "gt_roll.parquet", schema.ROLLOUTS)
     args = argparse.Namespace(dataset=str(tables / "dataset"), rollouts=str(tables / "gt_roll.parquet"), out=str(tables / "gt.parquet"), exceptions=str(tables / "gt_exc.parquet"), config=json.dumps({"metrics": {"bootstrap_resamples": 50}}), log=None)
     assert run_evaluate_gt_sim(args) == 0
     m = schema.read_table(tables / "gt.parquet", schema.METRICS)
-    assert agg(m, "gt_order", "sim_pa") == pytest.approx(0.75) and agg(m, "gt_order", "sim_sr") == 0.5
+    assert agg(m, "gt_order", "sim_pa") == pytest.approx((2 / 3 + 1 / 2) / 2) and agg(m, "gt_order", "sim_sr") == 0.0
     assert agg(m, "gt_order", "pa") == 1.0
     exc = schema.read_table(tables / "gt_exc.parquet", schema.GT_SIM_EXCEPTIONS)
-    assert list(exc.part_id) == ["plate"] and exc.assembly_id.iloc[0] == "B"
-    assert exc.reason.iloc[0].startswith("final chamfer")
+    assert list(zip(exc.assembly_id, exc.part_id)) == [("A", "bolt2"), ("B", "plate")]
+    assert "blew up" in exc.reason.iloc[0] and exc.reason.iloc[1].startswith("final chamfer")
 
 
 def test_evaluate_refuses_unknown_config_keys(tables):

@@ -11,17 +11,21 @@ Metric names (aggregate rows leave assembly_id/part_id/step/k/category null):
 
 - per part (assembly_id, part_id, step = true step, category): ``part_cd``
   (static final-pose chamfer after matching), ``part_correct``, ``pred_step``
-  (standard setting), and with rollouts ``acd``, ``fcd``, ``sim_part_correct``.
-- per assembly (assembly_id): ``kd`` (standard setting only), ``scd``, ``pa``,
-  ``sr``, ``n_steps``, with rollouts ``sim_pa``, ``sim_sr``.
-- aggregate: ``kd``, ``scd``, ``pa``, ``sr`` (means over assemblies; an
-  assembly with no predicted part has no shape, so its SCD is NaN and left
-  out of the SCD mean, while it counts as PA = SR = 0 and KD = 0),
+  (standard setting), and with rollouts ``acd``, ``fcd`` (on the executed
+  poses, also for a blown-up rollout), ``sim_failed`` (1 where the rollout
+  blew up or is missing) and ``sim_part_correct``.
+- per assembly (assembly_id): ``kd`` and ``kd_plain`` (standard setting only),
+  ``scd``, ``pa``, ``sr``, ``n_steps``, with rollouts ``sim_pa``, ``sim_sr``.
+- aggregate: ``kd``, ``kd_plain``, ``scd``, ``pa``, ``sr`` (means over
+  assemblies; an assembly with no predicted part has no shape, so its SCD is
+  NaN and left out of the SCD mean, while it counts as PA = SR = 0 and KD = 0),
   ``n_assemblies``, ``n_parts``, ``n_missing_parts``; with rollouts ``sim_pa``,
-  ``sim_sr``, ``acd_q25/q50/q75``, ``fcd_q25/q50/q75`` (over all parts),
-  ``n_failed_rollouts``.
+  ``sim_sr``, ``acd_q25/q50/q75``, ``fcd_q25/q50/q75`` (over all parts, a
+  failed rollout as +inf), ``acd_q25_executed`` ... ``fcd_q75_executed`` (the
+  same, a blown-up rollout scored on its executed poses), ``n_failed_rollouts``.
 - per category (category): ``n_parts``, ``pa``, and with rollouts ``macd``,
-  ``mfcd``, ``sim_pa`` (pooled over that category's parts).
+  ``mfcd`` (failed rollouts +inf), ``macd_executed``, ``mfcd_executed``,
+  ``sim_pa`` (pooled over that category's parts).
 - per step bin (step = the bin's lower edge in number of steps):
   ``pa_by_n_steps``, ``sr_by_n_steps`` and with rollouts ``sim_pa_by_n_steps``,
   ``sim_sr_by_n_steps``, each with ``_lo`` / ``_hi`` interval bounds, and
@@ -29,8 +33,17 @@ Metric names (aggregate rows leave assembly_id/part_id/step/k/category null):
 - per frame (k): ``trans_err_pred_q25/q50/q75`` and with rollouts
   ``trans_err_sim_q25/q50/q75``.
 
-In the gt_order setting the order is given, so no ``kd`` or ``pred_step`` rows
+In the gt_order setting the order is given, so no ``kd``, ``kd_plain`` or ``pred_step`` rows
 are written.
+
+KD is Kendall's tau-b with swaps of identical parts counted as correct (when
+``match_identical_parts`` is on, ``ordering``); ``kd_plain`` is the plain tau
+over each part's predicted vs true step (Manual-PA's), no grouping.
+
+A blown-up rollout often stays near its start pose, which can be closer to the
+truth than a free rollout; scoring it on those poses would flatter the model,
+so the headline ACD / FCD quartiles count it as failed (+inf) and the
+``_executed`` rows keep the executed-pose numbers beside them.
 """
 
 from __future__ import annotations
@@ -76,11 +89,17 @@ class AssemblyResult:
     fcd: np.ndarray | None = None
     trans_err_sim: np.ndarray | None = None
     sim_failed: np.ndarray | None = None  # (N,) bool: blown up or missing, counts as wrong
+    kd_plain: float = float("nan")  # tau without identical-part matching
 
     @property
     def sim_fcd(self) -> np.ndarray:
-        """FCD for deciding simulated correctness: +inf where the rollout failed."""
+        """FCD for deciding simulated correctness and for the quartiles: +inf where the rollout failed."""
         return np.where(self.sim_failed, np.inf, self.fcd)
+
+    @property
+    def sim_acd(self) -> np.ndarray:
+        """ACD for the quartiles: +inf where the rollout failed."""
+        return np.where(self.sim_failed, np.inf, self.acd)
 
 
 def evaluate_assembly(gt: GroundTruth, pred_trajectories: np.ndarray, pred_steps: np.ndarray | None, cfg: MetricsConfig, executed: np.ndarray | None = None, executed_failed: np.ndarray | None = None) -> AssemblyResult:
@@ -90,8 +109,9 @@ def evaluate_assembly(gt: GroundTruth, pred_trajectories: np.ndarray, pred_steps
     prediction; pred_steps (N,) predicted step of each part (NaN if missing;
     None in the gt_order setting); executed (N, T, 7) rollout poses and
     executed_failed (N,) parts whose rollout blew up or is missing: they count as
-    wrong in simulated PA/SR; their ACD/FCD are computed on the executed poses
-    when those are finite (+inf otherwise).
+    wrong in simulated PA/SR; their per-part ACD/FCD are computed on the
+    executed poses when those are finite (+inf otherwise), and ``sim_acd`` /
+    ``sim_fcd`` make them +inf.
     """
     n, T = gt.trajectories.shape[:2]
     if pred_trajectories.shape != (n, T, 7):
@@ -101,12 +121,13 @@ def evaluate_assembly(gt: GroundTruth, pred_trajectories: np.ndarray, pred_steps
     P, G, pred = norm.points, norm.trajectories[0], norm.trajectories[1]
     groups = gt.group_ids if cfg.match_identical_parts else np.arange(n)
 
-    kd = float("nan")
+    kd = kd_plain = float("nan")
     if pred_steps is not None:
         kd = kendall_tau(np.arange(n), pred_steps, groups if cfg.match_identical_parts else None)
+        kd_plain = kendall_tau(np.arange(n), pred_steps, None)
     scd = shape_chamfer(P, pred[:, -1], G[:, -1])
     part_cd, partner = match_identical_parts(P, pred[:, -1], G[:, -1], groups, cfg.match_clamp)
-    result = AssemblyResult(gt=gt, pred_steps=pred_steps, kd=kd, scd=scd, part_cd=part_cd, trans_err_pred=translation_errors(pred, G, partner))
+    result = AssemblyResult(gt=gt, pred_steps=pred_steps, kd=kd, kd_plain=kd_plain, scd=scd, part_cd=part_cd, trans_err_pred=translation_errors(pred, G, partner))
 
     if executed is not None:
         ex = norm.trajectories[2]
@@ -145,13 +166,14 @@ def metric_rows(results: list[AssemblyResult], cfg: MetricsConfig, variant: str,
             if r.pred_steps is not None:
                 rows.append(_row("pred_step", r.pred_steps[i], **keys))
             if simulated:
-                rows += [_row("acd", r.acd[i], **keys), _row("fcd", r.fcd[i], **keys), _row("sim_part_correct", r.sim_fcd[i] <= thr, **keys)]
-        a = {"assembly_id": aid, "n_steps": len(r.gt.part_ids), "kd": r.kd, "scd": r.scd, "pa": part_accuracy(r.part_cd, thr), "sr": success(r.part_cd, thr)}
+                rows += [_row("acd", r.acd[i], **keys), _row("fcd", r.fcd[i], **keys), _row("sim_failed", r.sim_failed[i], **keys),
+                         _row("sim_part_correct", r.sim_fcd[i] <= thr, **keys)]
+        a = {"assembly_id": aid, "n_steps": len(r.gt.part_ids), "kd": r.kd, "kd_plain": r.kd_plain, "scd": r.scd, "pa": part_accuracy(r.part_cd, thr), "sr": success(r.part_cd, thr)}
         if simulated:
             a.update(sim_pa=part_accuracy(r.sim_fcd, thr), sim_sr=success(r.sim_fcd, thr))
         per_asm.append(a)
     asm = pd.DataFrame(per_asm)
-    asm_metrics = ["n_steps", "scd", "pa", "sr"] + (["kd"] if results[0].pred_steps is not None else []) + (["sim_pa", "sim_sr"] if simulated else [])
+    asm_metrics = ["n_steps", "scd", "pa", "sr"] + (["kd", "kd_plain"] if results[0].pred_steps is not None else []) + (["sim_pa", "sim_sr"] if simulated else [])
     for a in per_asm:
         rows += [_row(m, a[m], assembly_id=a["assembly_id"]) for m in asm_metrics]
 
@@ -162,20 +184,26 @@ def metric_rows(results: list[AssemblyResult], cfg: MetricsConfig, variant: str,
     part_cd = np.concatenate([r.part_cd for r in results])
     rows += [_row("n_assemblies", len(results)), _row("n_parts", len(part_cd)), _row("n_missing_parts", np.isinf(part_cd).sum())]
     categories = np.concatenate([r.gt.categories for r in results])
-    acd = fcd = sim_fcd = None
+    acd = fcd = sim_acd = sim_fcd = None
     if simulated:
         acd = np.concatenate([r.acd for r in results])
         fcd = np.concatenate([r.fcd for r in results])
+        sim_acd = np.concatenate([r.sim_acd for r in results])
         sim_fcd = np.concatenate([r.sim_fcd for r in results])
-        for name, values in (("acd", acd), ("fcd", fcd)):
+        # headline quartiles with failed rollouts as +inf; "_executed" on the executed poses
+        for name, suffix, values in (("acd", "", sim_acd), ("fcd", "", sim_fcd), ("acd", "_executed", acd), ("fcd", "_executed", fcd)):
             for q, v in zip(cfg.quartiles, quantiles(values, cfg.quartiles)):
-                rows.append(_row(f"{name}_q{round(q * 100)}", v))
+                rows.append(_row(f"{name}_q{round(q * 100)}{suffix}", v))
         rows.append(_row("n_failed_rollouts", np.concatenate([r.sim_failed for r in results]).sum()))
 
-    cats = by_category(categories, acd, fcd, part_cd <= thr, sim_fcd <= thr if simulated else None)
+    cats = by_category(categories, sim_acd, sim_fcd, part_cd <= thr, sim_fcd <= thr if simulated else None)
     for _, c in cats.iterrows():
         names = ["n_parts", "pa"] + (["macd", "mfcd", "sim_pa"] if simulated else [])
         rows += [_row(m, c[m], category=c.category) for m in names]
+    if simulated:
+        executed = by_category(categories, acd, fcd, part_cd <= thr, None)
+        for _, c in executed.iterrows():
+            rows += [_row(f"{m}_executed", c[m], category=c.category) for m in ("macd", "mfcd")]
 
     protocols = [("", "pa", "sr")] + ([("sim_", "sim_pa", "sim_sr")] if simulated else [])
     for prefix, pa_col, sr_col in protocols:

@@ -19,6 +19,9 @@ Edge cases, by design:
 - Identical parts (one group id) are interchangeable: before tau, the group's
   true steps are handed out to its members in their predicted order, so
   predicting screw B where screw A goes is not a discordance.
+  Without group ids (``kd_plain``) each part keeps its own true step: the
+  plain tau of Manual-PA, in which such a swap is a discordance. The report
+  shows both, since grouping raises the number.
 """
 
 from __future__ import annotations

@@ -112,8 +112,9 @@ def part_trajectories(gt: GroundTruth, rows: pd.DataFrame | None, what: str, pat
     A part without exactly one usable trajectory of T poses keeps NaN and gets
     a failure record (REJECTS row; `stage` names the variant and setting)
     saying why. A rollout the simulator flagged as blown up keeps its executed
-    poses (so ACD/FCD say how far it went) and gets a failure record: it counts
-    as wrong (`blown_up_parts`).
+    poses (the per-part and ``_executed`` ACD/FCD say how far it went) and gets
+    a failure record: it counts as wrong (`blown_up_parts`) and as +inf in the
+    headline ACD/FCD quartiles.
     """
     n, T = gt.trajectories.shape[:2]
     poses = np.full((n, T, 7), np.nan)
@@ -147,7 +148,7 @@ def part_trajectories(gt: GroundTruth, rows: pd.DataFrame | None, what: str, pat
             fail(p, f"{what} has non-finite poses")
             continue
         if "blown_up" in r and r.blown_up.any():
-            fail(p, f"{what} blew up in the simulator; scored on its executed poses, counted as failed")
+            fail(p, f"{what} blew up in the simulator; counted as failed (ACD/FCD +inf, its executed poses only in the _executed rows)")
         poses[i], steps[i] = pose, r.step.iloc[0]
     return poses, steps, failures
 
@@ -210,7 +211,7 @@ def gt_sim_exceptions(results: list[AssemblyResult], failures: pd.DataFrame, thr
     rows = []
     for r in results:
         for i, pid in enumerate(r.gt.part_ids):
-            if r.fcd[i] <= threshold:
+            if r.sim_fcd[i] <= threshold:  # a blown-up rollout fails even if it ends close
                 continue
             reason = reasons.get((r.gt.assembly_id, pid)) or f"final chamfer {r.fcd[i]:.4g} > {threshold}"
             rows.append({"assembly_id": r.gt.assembly_id, "step": i, "part_id": pid, "category": r.gt.categories[i], "acd": r.acd[i], "fcd": r.fcd[i], "reason": reason})
