@@ -24,7 +24,7 @@ def make_fixture(root, n_assemblies=4, n_parts=3, n_points=64, seed=0):
     data, manuals = root / "dataset", root / "manuals"
     (manuals / "diagrams").mkdir(parents=True)
     splits = (["train"] * (n_assemblies - 2) + ["val", "test"])[:n_assemblies]
-    rows = {k: [] for k in ("assemblies", "parts", "points", "trajectories", "steps", "msteps")}
+    rows = {k: [] for k in ("assemblies", "parts", "points", "trajectories", "steps", "msteps", "cameras")}
     for a in range(n_assemblies):
         aid = f"asm{a:02d}"
         (data / "meshes" / aid).mkdir(parents=True)
@@ -59,6 +59,9 @@ def make_fixture(root, n_assemblies=4, n_parts=3, n_points=64, seed=0):
             text = None if (a == 0 and i == 2) else f"Step {i + 1}: place the {'plate' if i == 0 else 'block'}."
             rows["msteps"].append(dict(assembly_id=aid, step=i, part_id=pid, category=cat, text=text, diagram_path=path,
                                        segmentation_path=None, flag=None))
+        azimuth = (45.0, 135.0, 225.0, 315.0)[a % 4]  # the manual's camera (rank 0) varies by assembly
+        rows["cameras"].append(dict(assembly_id=aid, camera=f"az{azimuth:03.0f}_el+35", azimuth_deg=azimuth,
+                                    elevation_deg=35.264, score=1.0, rank=0))
         rows["assemblies"].append(dict(assembly_id=aid, source="synthetic", family="fixture", n_parts=n_parts,
                                        split=splits[a], seed=seed, scale=1 / 0.4, plan_time_s=0.0))
     frames = {k: pd.DataFrame(v) for k, v in rows.items()}
@@ -74,6 +77,8 @@ def make_fixture(root, n_assemblies=4, n_parts=3, n_points=64, seed=0):
     schema.write_table(frames["trajectories"], data / "trajectories.parquet", schema.TRAJECTORIES)
     schema.write_table(frames["steps"], data / "steps.parquet", schema.STEPS)
     schema.write_table(frames["msteps"], manuals / "steps.parquet", schema.STEPS)
+    schema.write_table(frames["cameras"].astype({"rank": "int32"}), manuals / "camera_ranking.parquet",
+                       schema.CAMERA_RANKING)
     pd.DataFrame(columns=schema.REJECTS.names).pipe(schema.write_table, data / "rejects.parquet", schema.REJECTS)
     return data, manuals
 
@@ -101,6 +106,9 @@ def test_cache_shapes_masks_and_resume(tmp_path, stub_text, monkeypatch):
     index = build_feature_cache(["asm00", "asm01"], manuals, out, cfg)
     assert list(index.n_tokens) == [49, 49] and list(index.image_dim) == [1280, 1280]
     assert schema.read_table(out / "index.parquet", schema.FEATURES_INDEX).missing_texts.tolist() == [1, 0]
+    f = load_cached(out, "asm01")
+    assert f["manual_camera"] == "az135_el+35"  # asm01's chosen camera, and its frame: a turn by -135 deg about z
+    assert np.allclose(f["manual_frame"], [np.cos(np.radians(-67.5)), 0, 0, np.sin(np.radians(-67.5))])
     f = load_cached(out, "asm00")
     assert f["image"].shape == (3, 49, 1280) and f["text"].shape == (3, 8)
     assert f["has_text"].tolist() == [True, True, False] and float(f["text"][2].abs().sum()) == 0

@@ -3,6 +3,7 @@
 import logging
 
 import pytest
+import numpy as np
 import torch
 
 import assemblybench.train as train_mod
@@ -17,7 +18,8 @@ from test_models_training import MODEL, config, synthetic
 def fake_features(features_dir, assembly_id, n_parts=3, K=4, C=10, E=6):
     return {"part_ids": [f"p{i}" for i in range(n_parts)], "image": torch.zeros(n_parts, K, C),
             "image_masked": torch.zeros(n_parts, K, C), "text": torch.zeros(n_parts, E),
-            "visible": torch.ones(n_parts, dtype=torch.bool), "visible_masked": torch.ones(n_parts, dtype=torch.bool)}
+            "visible": torch.ones(n_parts, dtype=torch.bool), "visible_masked": torch.ones(n_parts, dtype=torch.bool),
+            "manual_frame": np.array([1.0, 0.0, 0.0, 0.0])}
 
 
 def test_an_assembly_beyond_max_parts_is_skipped_by_name(tmp_path, monkeypatch, caplog):

@@ -51,7 +51,7 @@ def predict_poses(trajectory_model, sample: Sample, step_of_part: np.ndarray, n_
     """(N, T, 7) world-frame trajectories (metres) of the parts in stored order."""
     batch = collate([sample], device)
     out = trajectory_model(batch, torch.as_tensor(step_of_part, device=device)[None])[0].cpu().numpy()
-    poses = to_world(out, sample.centre, sample.scale)
+    poses = to_world(out, sample.centre, sample.scale, sample.frame)
     if poses.shape[1] == n_times:
         return poses
     # pose-only model: heuristic path to its final pose; the part placed first is the stationary base

@@ -5,6 +5,7 @@ rule features_encode:
     input:
         DATASET_TABLES,
         steps=f"{RESULTS}/manuals/steps.parquet",
+        cameras=f"{RESULTS}/manuals/camera_ranking.parquet",
     output:
         index=f"{RESULTS}/features/index.parquet",
     log:
@@ -17,7 +18,8 @@ rule features_encode:
         dataset=DATASET,
         manuals=f"{RESULTS}/manuals",
         out=f"{RESULTS}/features",
+        up_axis=config["manuals"]["up_axis"],
     threads: 2
     shell:
         "assemblybench features --dataset {params.dataset} --manuals {params.manuals} --out {params.out} "
-        "--config {params.config:q} --threads {threads} --log {log}"
+        "--up-axis {params.up_axis} --config {params.config:q} --threads {threads} --log {log}"

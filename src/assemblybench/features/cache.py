@@ -8,6 +8,9 @@ One ``<features>/tokens/<assembly_id>.pt`` per assembly holding, in step order:
   visible diagram), for the multiple-parts-per-step study
 * ``visible``, ``visible_masked`` (N,) bool; ``text`` (N, E) float32 unit vectors;
   ``has_text`` (N,) bool; ``part_ids`` list[str]
+* ``manual_camera`` str and ``manual_frame`` (4,) float64: the manual's camera and
+  the quaternion of the world -> manual-frame turn (``manuals.cameras.manual_frame``),
+  the frame the models predict in
 
 plus ``index.parquet`` (``FEATURES_INDEX``). Encoding is resumable: an
 assembly whose cache file exists with the same encoder settings is skipped.
@@ -28,6 +31,7 @@ import torch
 from tqdm import tqdm
 
 from ..io import schema
+from ..manuals.cameras import manual_frame
 from .diagrams import choose_masked_steps, difference_images, load_diagram
 from .image_encoder import ImageEncoderConfig, build_image_encoder
 from .text_encoder import TextEncoderConfig, build_text_encoder
@@ -128,13 +132,29 @@ def _inputs_fingerprint(steps, manuals_dir: Path) -> str:
     return h.hexdigest()[:16]
 
 
-def build_feature_cache(assembly_ids: list[str], manuals_dir: str | Path, out_dir: str | Path, cfg: FeaturesConfig, device: str = "cpu") -> pd.DataFrame:
-    """Encode every assembly's manual steps (resumable) and write ``index.parquet``."""
+def manual_cameras(manuals_dir: Path, assembly_ids: list[str]) -> pd.DataFrame:
+    """The manual's camera (rank 0 of ``camera_ranking.parquet``) of each assembly, indexed by id."""
+    path = manuals_dir / "camera_ranking.parquet"
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no camera ranking; rebuild the manuals stage")
+    ranking = schema.read_table(path, schema.CAMERA_RANKING)
+    chosen = ranking[ranking["rank"] == 0].set_index("assembly_id")
+    missing = sorted(set(assembly_ids) - set(chosen.index))
+    if missing:
+        raise ValueError(f"{path}: no chosen camera for assemblies {missing[:5]}; rebuild the manuals stage")
+    return chosen
+
+
+def build_feature_cache(assembly_ids: list[str], manuals_dir: str | Path, out_dir: str | Path, cfg: FeaturesConfig,
+                        device: str = "cpu", up_axis: str = "z") -> pd.DataFrame:
+    """Encode every assembly's manual steps (resumable) and write ``index.parquet``;
+    `up_axis` is the manuals' (``manuals.up_axis``), about which the manual frame turns."""
     manuals_dir, out_dir = Path(manuals_dir), Path(out_dir)
     steps_all = schema.read_table(manuals_dir / "steps.parquet", schema.STEPS)
     missing = sorted(set(assembly_ids) - set(steps_all.assembly_id))
     if missing:
         raise ValueError(f"{manuals_dir / 'steps.parquet'}: no steps for assemblies {missing[:5]}...; rebuild the manuals stage")
+    cameras = manual_cameras(manuals_dir, assembly_ids)
     image_encoder = text_encoder = None
     rows = []
     for aid in tqdm(assembly_ids, desc="features", unit="assembly"):
@@ -149,6 +169,12 @@ def build_feature_cache(assembly_ids: list[str], manuals_dir: str | Path, out_di
                 text_encoder = build_text_encoder(cfg.text_encoder, device)
             cached = encode_assembly(steps, manuals_dir, image_encoder, text_encoder, cfg)
             cached["inputs"] = inputs
+            cached["manual_camera"] = None  # set below
+        camera = cameras.loc[aid]
+        frame = manual_frame(float(camera.azimuth_deg), up_axis)
+        if cached.get("manual_camera") != camera.camera or not np.array_equal(cached.get("manual_frame"), frame):
+            # the camera changes no token: only the frame is (re)written
+            cached["manual_camera"], cached["manual_frame"] = str(camera.camera), frame
             path.parent.mkdir(parents=True, exist_ok=True)
             tmp = path.with_suffix(".pt.tmp")
             torch.save(cached, tmp)

@@ -42,6 +42,24 @@ class Camera:
         return right, up, forward
 
 
+def manual_frame(azimuth_deg: float, up_axis: str = "z") -> np.ndarray:
+    """Quaternion (w, x, y, z) of the turn about the up axis by -`azimuth_deg`: it maps
+    world coordinates to the frame of a manual drawn from that azimuth, where the
+    camera looks from azimuth 0 (the first horizontal axis of ``Camera.basis``).
+
+    The cameras are 90 degrees apart about the up axis, so an assembly and its
+    quarter turn have the same diagrams: coordinates in this frame are what the
+    manual determines (world coordinates are not).
+    """
+    if up_axis not in UP_AXES:
+        raise ValueError(f"up_axis must be one of {sorted(UP_AXES)}, got {up_axis!r}")
+    half = -0.5 * np.radians(azimuth_deg)
+    q = np.zeros(4)
+    q[0] = np.cos(half)
+    q[1 + UP_AXES[up_axis]] = np.sin(half)
+    return q
+
+
 def isometric_cameras(
     azimuths_deg: tuple[float, ...] = (45.0, 135.0, 225.0, 315.0),
     elevations_deg: tuple[float, ...] = (35.264, -35.264),

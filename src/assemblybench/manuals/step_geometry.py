@@ -87,7 +87,10 @@ def approach_side(from_dir: np.ndarray, camera: Camera) -> str:
         ("right", "left"): float(np.dot(from_dir, right)),
         ("front", "behind"): float(np.dot(from_dir, towards_viewer)),
     }
-    (pos, neg), value = max(comps.items(), key=lambda kv: abs(kv[1]))
+    # a motion along a world axis seen from a 45-degree azimuth ties right/left with
+    # front/behind exactly; rounding first breaks such ties by the order above, not by
+    # float noise, so an assembly and its quarter turn (same picture) read the same
+    (pos, neg), value = max(comps.items(), key=lambda kv: round(abs(kv[1]), 9))
     return pos if value >= 0 else neg
 
 

@@ -1,27 +1,37 @@
-"""Training samples: one assembly's tensors in normalised units, and padded batches.
+"""Training samples: one assembly's tensors in the manual's normalised frame, and padded batches.
 
 Normalisation (``to_normalised`` / ``to_world``): metres are multiplied by the
-assembly's ``scale`` (longest assembled side = 1) and the world frame is moved
-so that the centre of the assembled bounding box is the origin:
+assembly's ``scale`` (longest assembled side = 1), the world frame is moved so
+that the centre of the assembled bounding box is the origin, and turned by the
+manual frame's rotation M (``manuals.cameras.manual_frame``: about the up axis
+by minus the manual camera's azimuth):
 
-    p_n = (p - c) * s,   t_n = (t - c) * s,   q_n = q;   back: t = t_n / s + c.
+    p_n = M (p - c) s,   t_n = M (t - c) s,   q_n = m * q;   back: t = M^T t_n / s + c,  q = m^-1 * q_n
 
-c and s describe the assembly's frame (like the metrics' normalisation), not
-its parts' poses, so they are given to the model at test time as well.
+with m the quaternion of M. Why the turn: the manual's cameras are 90 degrees
+apart about the up axis, so an assembly and its quarter turn give the same
+diagrams, text (left/right are the camera's) and canonical point clouds; only
+coordinates relative to the manual's camera are determined by the inputs.
+Metrics and simulation take world poses (``to_world``).
+
+c, s and M describe the assembly's frame and its manual (like the metrics'
+normalisation), not its parts' poses, so they are given to the model at test
+time as well.
 """
 
 from __future__ import annotations
 
 import logging
 import zlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+import pandas as pd
 import torch
 from tqdm import tqdm
 
 from ..features.cache import load_cached
-from ..geometry.transforms import apply_pose, quat_normalize
+from ..geometry.transforms import apply_pose, quat_multiply, quat_normalize, quat_to_matrix
 from ..io.dataset import AssemblyRecord, Dataset
 
 log = logging.getLogger(__name__)
@@ -39,6 +49,9 @@ class Sample:
     visible: torch.Tensor  # (N,) bool
     centre: np.ndarray  # (3,) metres
     scale: float
+    frame: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))  # (4,) world -> manual turn
+    family: str = ""  # the generator family ("" for imports), for the mean-pose baseline
+    kinds: list[str | None] | None = None  # generator part kinds, step order
 
     @property
     def n_parts(self) -> int:
@@ -54,23 +67,39 @@ def assembled_centre(record: AssemblyRecord) -> np.ndarray:
     return 0.5 * (world.min(axis=0) + world.max(axis=0))
 
 
-def to_normalised(poses: np.ndarray, centre: np.ndarray, scale: float) -> np.ndarray:
+IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
+
+
+def _conjugate(q: np.ndarray) -> np.ndarray:
+    return np.asarray(q, float) * np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def to_normalised(poses: np.ndarray, centre: np.ndarray, scale: float, frame: np.ndarray = IDENTITY) -> np.ndarray:
+    """(..., 7) world poses (metres) -> the manual's normalised frame."""
     out = np.array(poses, dtype=float, copy=True)
-    out[..., 4:] = (out[..., 4:] - centre) * scale
+    out[..., :4] = quat_normalize(quat_multiply(np.broadcast_to(frame, out[..., :4].shape), out[..., :4]))
+    out[..., 4:] = ((out[..., 4:] - centre) * scale) @ quat_to_matrix(frame).T
     return out
 
 
-def to_world(poses: np.ndarray, centre: np.ndarray, scale: float) -> np.ndarray:
+def to_world(poses: np.ndarray, centre: np.ndarray, scale: float, frame: np.ndarray = IDENTITY) -> np.ndarray:
+    """Inverse of ``to_normalised`` (quaternions normalised on the way)."""
     out = np.array(poses, dtype=float, copy=True)
-    out[..., :4] = quat_normalize(out[..., :4])
-    out[..., 4:] = out[..., 4:] / scale + centre
+    q = quat_normalize(out[..., :4])
+    out[..., :4] = quat_normalize(quat_multiply(np.broadcast_to(_conjugate(frame), q.shape), q))
+    out[..., 4:] = (out[..., 4:] @ quat_to_matrix(frame)) / scale + centre
     return out
 
 
-def make_sample(record: AssemblyRecord, features: dict, n_points: int, seed: int, masked: bool) -> Sample:
+def make_sample(record: AssemblyRecord, features: dict, n_points: int, seed: int, masked: bool,
+                family: str = "") -> Sample:
     if features["part_ids"] != record.part_ids:
         raise ValueError(f"{record.assembly_id}: cached features list parts {features['part_ids']} but the dataset has "
                          f"{record.part_ids}; rerun the features stage")
+    if features.get("manual_frame") is None:
+        raise ValueError(f"{record.assembly_id}: cached features carry no manual frame (an older cache); "
+                         "rerun the features stage")
+    frame = np.asarray(features["manual_frame"], dtype=float)
     rng = np.random.default_rng([seed, zlib.crc32(record.assembly_id.encode())])
     P = record.points.shape[1]
     idx = rng.permutation(P)[:n_points] if P >= n_points else rng.choice(P, n_points, replace=True)
@@ -79,13 +108,16 @@ def make_sample(record: AssemblyRecord, features: dict, n_points: int, seed: int
         assembly_id=record.assembly_id,
         part_ids=list(record.part_ids),
         points=torch.tensor(record.points[:, idx] * record.scale, dtype=torch.float32),
-        trajectories=torch.tensor(to_normalised(record.trajectories, centre, record.scale), dtype=torch.float32),
+        trajectories=torch.tensor(to_normalised(record.trajectories, centre, record.scale, frame), dtype=torch.float32),
         groups=torch.as_tensor(np.asarray(record.group_ids, dtype=np.int64)),
         image=features["image_masked" if masked else "image"],
         text=features["text"],
         visible=features["visible_masked" if masked else "visible"],
         centre=centre,
         scale=record.scale,
+        frame=frame,
+        family=family,
+        kinds=list(record.kinds),
     )
 
 
@@ -94,12 +126,15 @@ def load_samples(dataset: Dataset, features_dir, split: str, n_points: int, seed
     """The split's samples; an assembly with more than `max_parts` parts (``model.max_parts``)
     is left out with a warning naming it (``oversized``), never cut to fit."""
     samples = []
+    family = dataset.assemblies.set_index("assembly_id")["family"]
     for a in tqdm(dataset.ids(split), desc=f"load {split}", unit="assembly", leave=False):
         record = dataset.load(a)
         if max_parts is not None and record.n_parts > max_parts:
             log.warning("%s", oversized(a, record.n_parts, max_parts))
             continue
-        samples.append(make_sample(record, load_cached(features_dir, a), n_points, seed, masked))
+        fam = family.get(a)
+        samples.append(make_sample(record, load_cached(features_dir, a), n_points, seed, masked,
+                                   "" if pd.isna(fam) else str(fam)))
     return samples
 
 

@@ -19,7 +19,7 @@ def run_features(args) -> None:
     cfg = FeaturesConfig.from_dict(config.get("features"), seed=int(config.get("seed", 0)))
     device = resolve_device(str(config.get("train", {}).get("device", "auto")))
     ids = Dataset(args.dataset).ids()
-    index = build_feature_cache(ids, args.manuals, args.out, cfg, device=str(device))
+    index = build_feature_cache(ids, args.manuals, args.out, cfg, device=str(device), up_axis=args.up_axis)
     log.info("features: %d assemblies, K = %s tokens of %s, text %s-d -> %s", len(index),
              index.n_tokens.iloc[0] if len(index) else "-", index.image_dim.iloc[0] if len(index) else "-",
              index.text_dim.iloc[0] if len(index) else "-", args.out)
@@ -30,5 +30,7 @@ def register(subparsers) -> None:
     p.add_argument("--dataset", required=True, help="dataset folder (assemblies.parquet, ...)")
     p.add_argument("--manuals", required=True, help="manuals folder (steps.parquet + diagrams)")
     p.add_argument("--out", required=True, help="features folder to write (index.parquet + tokens/)")
+    p.add_argument("--up-axis", default="z", choices=["x", "y", "z"],
+                   help="manuals.up_axis: the manual frame turns about it")
     add_common(p)
     p.set_defaults(func=run_features)
