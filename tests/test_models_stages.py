@@ -86,6 +86,23 @@ def test_stages_end_to_end(tmp_path, monkeypatch):
         final = pred[(pred.setting == "gt_order") & (pred.k == 3)][["tx", "ty", "tz"]].to_numpy()
         assert np.linalg.norm(final.mean(0) - centre) < 0.5  # normalised units would sit near 0, not at centre
 
+    # a sanity baseline predicts from the cached features and the training split alone, and refuses model files
+    variants.write_text("name\tmodel\tuse_text\tuse_image\tpredict_trajectory\nmean\tmean_pose\tfalse\tfalse\tfalse\n")
+    base_file = tmp_path / "mean" / "predictions.parquet"
+    argv = ["predict", "--variant", "mean", "--features", str(feats), "--dataset", str(data), "--variants", str(variants),
+            "--config", str(cfg_file), "--out", str(base_file)]
+    args = parse(predict_stage.register, argv)
+    args.func(args)
+    base = schema.read_table(base_file, schema.PREDICTIONS)
+    assert len(base) == 2 * 3 * 4 and np.isfinite(base[schema.POSE_COLUMNS].to_numpy()).all()
+    args = parse(predict_stage.register, argv + ["--order-model", str(tmp_path / "full" / "order.pt")])
+    with pytest.raises(ValueError, match="takes no model files"):
+        args.func(args)
+    args = parse(train_stage.register, ["train", "--variant", "mean", "--features", str(feats), "--dataset", str(data),
+                                        "--out", str(tmp_path / "m"), "--config", str(cfg_file), "--variants", str(variants)])
+    with pytest.raises(ValueError, match="no model"):
+        args.func(args)
+
     # a variant asking for another masking than the cache holds is refused by name
     variants.write_text("name\tmask_steps\nbad\t3\n")
     args = parse(train_stage.register, ["train", "--variant", "bad", "--features", str(feats), "--dataset", str(data),

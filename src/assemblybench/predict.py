@@ -6,7 +6,10 @@
 * ``gt_order``: the trajectory model gets the true order.
 
 Pose-only models (``predict_trajectory`` false, ManualPA) predict the final
-pose; their trajectory is the heuristic of ``baselines.heuristic``. Poses are
+pose; their trajectory is the heuristic of ``baselines.heuristic``. The sanity
+baselines (``baselines.sanity``) need no model: their final poses are fixed or
+averaged over the training split, with the heuristic trajectory; in the
+standard setting their order is a seeded random permutation. Poses are
 written in metres, world frame (see ``models.data`` for the normalisation).
 Parts are shuffled (seeded) before the order model so that ties can never
 recover the stored order.
@@ -23,6 +26,7 @@ import torch
 from tqdm import tqdm
 
 from .baselines.heuristic import heuristic_trajectories
+from .baselines.sanity import MeanPoseTable, baseline_final_poses
 from .io import schema
 from .models.data import Sample, collate, to_world
 from .models.matching import hungarian_order
@@ -54,8 +58,17 @@ def predict_poses(trajectory_model, sample: Sample, step_of_part: np.ndarray, n_
     poses = to_world(out, sample.centre, sample.scale, sample.frame)
     if poses.shape[1] == n_times:
         return poses
-    # pose-only model: heuristic path to its final pose; the part placed first is the stationary base
-    return heuristic_trajectories(poses[:, -1], sample.canonical_points_metres(), n_times, stationary=step_of_part == 0)
+    return heuristic_path(poses[:, -1], sample, step_of_part, n_times)
+
+
+def heuristic_path(final_world: np.ndarray, sample: Sample, step_of_part: np.ndarray, n_times: int) -> np.ndarray:
+    """Pose-only prediction: the heuristic path to each final pose; the part placed first is the stationary base."""
+    return heuristic_trajectories(final_world, sample.canonical_points_metres(), n_times, stationary=step_of_part == 0)
+
+
+def random_order(sample: Sample, seed: int) -> np.ndarray:
+    """(N,) a seeded random step for each part: the sanity baselines' order in the standard setting."""
+    return np.random.default_rng([seed, zlib.crc32(sample.assembly_id.encode()), 2]).permutation(sample.n_parts)
 
 
 def prediction_rows(variant: str, setting: str, sample: Sample, step_of_part: np.ndarray, poses: np.ndarray) -> pd.DataFrame:
@@ -79,6 +92,22 @@ def predict_variant(variant: str, order_model, trajectory_model, samples: list[S
         for setting, order in (("standard", predicted), ("gt_order", gt)):
             poses = predict_poses(trajectory_model, sample, order, T, device)
             frames.append(prediction_rows(variant, setting, sample, order, poses))
+    return _table(variant, frames)
+
+
+def predict_baseline(variant: str, kind: str, samples: list[Sample], train: list[Sample], seed: int) -> pd.DataFrame:
+    """PREDICTIONS of a sanity baseline (``baselines.sanity``) in both settings."""
+    table = MeanPoseTable(train) if kind == "mean_pose" else None
+    frames = []
+    for sample in tqdm(samples, desc=f"predict {variant}", unit="assembly"):
+        T = sample.trajectories.shape[1]
+        for setting, order in (("standard", random_order(sample, seed)), ("gt_order", np.arange(sample.n_parts))):
+            final = to_world(baseline_final_poses(kind, sample, order, table), sample.centre, sample.scale, sample.frame)
+            frames.append(prediction_rows(variant, setting, sample, order, heuristic_path(final, sample, order, T)))
+    return _table(variant, frames)
+
+
+def _table(variant: str, frames: list[pd.DataFrame]) -> pd.DataFrame:
     if not frames:
         raise ValueError(f"variant {variant}: no test assemblies to predict")
     table = pd.concat(frames, ignore_index=True)

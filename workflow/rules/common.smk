@@ -5,7 +5,7 @@ import os
 import pandas as pd
 from snakemake.utils import Paramspace, validate
 
-from assemblybench.config import code_digest
+from assemblybench.digest import stage_digest
 from assemblybench.models.config import load_variant
 
 validate(config, schema="../schemas/config.schema.yaml", set_default=True)
@@ -25,8 +25,10 @@ VARIANT_NAMES = list(variant_space.dataframe["name"])
 VARIANTS = {name: load_variant(VARIANTS_FILE, name) for name in VARIANT_NAMES}
 SETTINGS = ["standard", "gt_order"]
 # variants that agree on everything the order model sees share one order model,
-# trained by the first of them
-ORDER_OF_VARIANT = {name: v.order_key for name, v in VARIANTS.items()}
+# trained by the first of them; the sanity baselines (model origin_identity, mean_pose)
+# train nothing
+LEARNED_VARIANTS = [name for name, v in VARIANTS.items() if v.learned]
+ORDER_OF_VARIANT = {name: VARIANTS[name].order_key for name in LEARNED_VARIANTS}
 VARIANT_OF_ORDER = {}
 for _name, _key in ORDER_OF_VARIANT.items():
     VARIANT_OF_ORDER.setdefault(_key, _name)

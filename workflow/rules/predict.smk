@@ -1,11 +1,26 @@
-# Test-split predictions of one variant, standard and GT-order settings.
+# Test-split predictions of one variant, standard and GT-order settings; the sanity
+# baselines need no trained model.
+
+
+def predict_model_inputs(wildcards):
+    if wildcards.variant not in ORDER_OF_VARIANT:
+        return {}
+    return {
+        "order": f"{RESULTS}/order/{ORDER_OF_VARIANT[wildcards.variant]}/order.pt",
+        "trajectory": f"{RESULTS}/variants/{wildcards.variant}/trajectory.pt",
+    }
+
+
+def predict_model_flags(wildcards, input):
+    if not hasattr(input, "order"):
+        return ""
+    return f"--order-model {input.order} --trajectory-model {input.trajectory}"
 
 
 rule predict_variant:
     input:
         DATASET_TABLES,
-        order=lambda wildcards: f"{RESULTS}/order/{ORDER_OF_VARIANT[wildcards.variant]}/order.pt",
-        trajectory=f"{RESULTS}/variants/{{variant}}/trajectory.pt",
+        unpack(predict_model_inputs),
         features=f"{RESULTS}/features/index.parquet",
     output:
         f"{RESULTS}/variants/{{variant}}/predictions.parquet",
@@ -15,13 +30,13 @@ rule predict_variant:
         f"{BENCH}/predict_variant/{{variant}}.tsv"
     params:
         config=stage_config("features", "model", "train"),
-        code=code_digest("models", "predict", "baselines/heuristic"),
+        code=stage_digest("predict"),
         row=lambda wildcards: variant_row(wildcards.variant),
+        models=predict_model_flags,
         variants=VARIANTS_FILE,
         features=f"{RESULTS}/features",
         dataset=DATASET,
     threads: 1
     shell:
-        "assemblybench predict --variant {wildcards.variant} --order-model {input.order} "
-        "--trajectory-model {input.trajectory} --features {params.features} --dataset {params.dataset} "
+        "assemblybench predict --variant {wildcards.variant} {params.models} --features {params.features} --dataset {params.dataset} "
         "--variants {params.variants} --config {params.config:q} --out {output} --threads {threads} --log {log}"

@@ -34,7 +34,8 @@ def report_metrics_inputs(wildcards=None):
 
 def report_figure_inputs(wildcards=None):
     inputs = report_metrics_inputs()
-    inputs["training_curves"] = [f"{RESULTS}/variants/{v}/trajectory_curve.parquet" for v in REPORT_VARIANTS] + [
+    inputs["training_curves"] = [f"{RESULTS}/variants/{v}/trajectory_curve.parquet" for v in REPORT_VARIANTS
+                                 if v in LEARNED_VARIANTS] + [
         f"{RESULTS}/order/{key}/order_curve.parquet" for key in globals().get("VARIANT_OF_ORDER", {})
     ]
     inputs["dataset"] = DATASET_TABLES
@@ -71,7 +72,7 @@ rule report_tables:
         f"{BENCH}/report/tables.tsv"
     params:
         config=stage_config("report", "metrics", "sim"),
-        code=code_digest("report", "stages/report"),
+        code=stage_digest("report"),
         flags=lambda wildcards, input: report_flags(input),
         results=RESULTS,
     shell:
@@ -91,7 +92,7 @@ rule report_figures:
         f"{BENCH}/report/figures.tsv"
     params:
         config=stage_config("report", "metrics", "sim"),
-        code=code_digest("report", "stages/report"),
+        code=stage_digest("report"),
         flags=lambda wildcards, input: report_flags(input),
         results=RESULTS,
     shell:
@@ -114,7 +115,7 @@ rule report_page:
         f"{BENCH}/report/page.tsv"
     params:
         config=stage_config("report", "metrics", "sim"),
-        code=code_digest("report", "stages/report"),
+        code=stage_digest("report"),
         results=RESULTS,
     shell:
         "assemblybench report --results {params.results} --only page --variants {input.variants} --page {output} "

@@ -17,6 +17,10 @@ VARIANT_COLUMNS = {
 }
 
 
+LEARNED_MODELS = ("assemblydyno", "manualpa")
+BASELINE_MODELS = ("origin_identity", "mean_pose")  # baselines.sanity
+
+
 @dataclass
 class ModelConfig:
     dim: int = 64  # D, the common feature width
@@ -62,7 +66,7 @@ class TrainConfig:
 @dataclass
 class Variant:
     name: str
-    model: str = "assemblydyno"  # assemblydyno | manualpa
+    model: str = "assemblydyno"  # assemblydyno | manualpa (learned) | origin_identity | mean_pose (no training)
     use_text: bool = True
     use_image: bool = True
     predict_trajectory: bool = True  # false: final pose + heuristic trajectory
@@ -84,6 +88,11 @@ class Variant:
         if unknown:
             raise ValueError(f"variant {self.name!r}: simulate lists unknown settings {unknown}")
         return settings
+
+    @property
+    def learned(self) -> bool:
+        """False for the sanity baselines, which have no models to train."""
+        return self.model in LEARNED_MODELS
 
     @property
     def weights(self) -> LossWeights:
@@ -138,6 +147,7 @@ def load_variant(path: str | Path, name: str) -> Variant:
         except ValueError as exc:
             raise ValueError(f"{path}: variant {name!r}, column {col}: {exc}") from exc
     variant = Variant(**values)
-    if variant.model not in ("assemblydyno", "manualpa"):
-        raise ValueError(f"{path}: variant {name!r}: model {variant.model!r}; use assemblydyno or manualpa")
+    if variant.model not in LEARNED_MODELS + BASELINE_MODELS:
+        raise ValueError(f"{path}: variant {name!r}: model {variant.model!r}; use one of "
+                         f"{', '.join(LEARNED_MODELS + BASELINE_MODELS)}")
     return variant

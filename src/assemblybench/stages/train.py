@@ -23,6 +23,9 @@ def run_train(args) -> None:
     config = read_config(args.config)
     seed = int(config.get("seed", 0))
     variant = load_variant(args.variants, args.variant)
+    if not variant.learned:
+        raise ValueError(f"{args.variants}: variant {variant.name!r} is the {variant.model} baseline; it has no model "
+                         "to train (predict it directly)")
     model_cfg = ModelConfig.from_dict(config.get("model"))
     train_section = dict(config.get("train") or {})
     parallel = DistributedConfig.from_dict(train_section.pop("distributed", None))  # how, not what, it trains
