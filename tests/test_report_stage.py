@@ -173,3 +173,35 @@ def test_page_has_every_table_and_figure(tmp_path):
     assert "model 0 &amp; co" in html and f"{len(TABLES) - 1}.00 (79.69)" in html
     links = [line for line in html.splitlines() if "../manuals/pages/" in line][0]
     assert links.index("pages/c.html") < links.index("pages/a.html") and "pages/b.html" not in links  # preferred first, then by id, 2 only
+
+
+def test_report_calls_out_models_that_do_not_beat_the_sanity_baselines(tmp_path):
+    """The shared results folder plus both sanity baselines: rows in the main table, marks, and the page's note."""
+    from PIL import Image
+
+    from assemblybench.io import schema
+    from assemblybench.report.result_tables import SANITY_MARK
+
+    results = write_results(tmp_path / "results")
+    # PA: assemblydyno 71 %, wo_text 70 %, manualpa 65 % (fixture); mean_pose 70 %, origin_identity 60 %
+    for variant, base in (("mean_pose", 0.0), ("origin_identity", -10.0)):
+        for setting in ("standard", "gt_order"):
+            schema.write_table(full_metrics(variant, setting, base), results / "metrics" / variant / f"{setting}.parquet", schema.METRICS)
+    assert _run(["--results", str(results), "--variants", str(results / "no_variants.tsv"), "--only", "tables"]) == 0
+    main = pd.read_csv(results / "tables" / "main.csv", dtype=str, keep_default_na=False)
+    std = main[main.Setting == "Standard setting"].set_index("Model")
+    assert std.loc["Sanity: mean pose", "PA (%)"] == "70.00" and std.loc["Sanity: origin + identity", "PA (%)"] == "60.00"
+    assert std.loc[f"w/o text {SANITY_MARK}", "Note"] == f"{SANITY_MARK} does not beat the better sanity baseline (mean_pose PA 70.00 %)"
+    assert f"ManualPA {SANITY_MARK}" in std.index and std.loc["AssemblyDyno", "Note"] == ""
+    assert std.loc["w/o trajectory", "PA (%)"].startswith("not run") and std.loc["w/o trajectory", "Note"] == ""
+    assert r"w/o text \textdagger{}" in (results / "tables" / "main.tex").read_text()
+
+    figs = results / "figures"
+    figs.mkdir(parents=True, exist_ok=True)
+    for stem in FIGURES:  # the page only embeds them; tiny stand-ins keep this test fast
+        Image.new("RGB", (4, 4), "red").save(figs / f"{stem}.png")
+    assert _run(["--results", str(results), "--only", "page"]) == 0
+    html = (results / "report" / "index.html").read_text()
+    note = re.search(r'<p class="note">' + SANITY_MARK + r" Learned models whose static PA does not beat[^<]*</p>", html)
+    assert note is not None
+    assert note.group(0).count("w/o text") == 2 and note.group(0).count("ManualPA") == 2 and "AssemblyDyno" not in note.group(0)

@@ -50,7 +50,73 @@ def test_main_table_cells_and_not_run():
     # variants that were not run keep their rows
     assert _cell(table, "PA (%)", Setting=paper.SETTING_LABELS["standard"], Model="ManualPA") == "not run (70.04)"
     assert _cell(table, "KD", Setting=paper.SETTING_LABELS["standard"], Model="w/o trajectory") == "not run (0.819)"
-    assert len(table) == 8
+    # the sanity baselines have rows in both settings, no paper number, and were not run here
+    assert _cell(table, "PA (%)", Setting=paper.SETTING_LABELS["gt_order"], Model=paper.label("mean_pose")) == "not run"
+    assert len(table) == 12
+    assert (table.Note == "").all() and rt.sanity_callout(table).startswith("The sanity baselines were not run")
+
+
+def test_main_table_kd_plain_and_blown_up_quartiles():
+    frame = metrics_frame("assemblydyno", "standard", {"kd": 0.724, "kd_plain": 0.5181, "acd_q50": float("inf"), "acd_q50_executed": 0.0123,
+                                                       "fcd_q75": float("inf"), "fcd_q75_executed": 0.2})
+    table = rt.main_table({("assemblydyno", "standard"): frame, ("assemblydyno", "gt_order"): frame.assign(setting="gt_order")})
+    std = dict(Setting=paper.SETTING_LABELS["standard"], Model="AssemblyDyno")
+    assert _cell(table, "KD", **std) == "0.724 (0.819)" and _cell(table, "KD plain", **std) == "0.518"
+    # blow-ups as failures: the median falls among them; the executed-pose median beside it
+    assert _cell(table, "ACD 50%", **std) == "inf (34.77)" and _cell(table, "ACD 50% executed", **std) == "12.30"
+    assert _cell(table, "FCD 75%", **std) == "inf (110.30)" and _cell(table, "FCD 75% executed", **std) == "200.00"
+    assert _cell(table, "KD plain", Setting=paper.SETTING_LABELS["gt_order"], Model="AssemblyDyno") == "-"
+    assert list(table.columns[:4]) == ["Setting", "Model", "KD", "KD plain"]
+    from assemblybench.report.tables import to_latex, to_markdown
+
+    assert "| inf (34.77) |" in to_markdown(table) and "inf (34.77) &" in to_latex(table)
+
+
+def _with_baselines(pa: dict) -> dict:
+    """METRICS tables of both settings: {variant: static PA share}; variants absent from `pa` not run."""
+    return {(v, s): metrics_frame(v, s, {"pa": p, "scd": 0.01}) for v, p in pa.items() for s in ("standard", "gt_order")}
+
+
+def test_sanity_baselines_in_every_table_and_learned_rows_not_beating_them_marked():
+    metrics = _with_baselines({"assemblydyno": 0.20, "wo_text": 0.106, "manualpa": 0.05, "origin_identity": 0.097, "mean_pose": 0.106,
+                               "wo_lt": 0.3})
+    main = rt.main_table(metrics)
+    gt = paper.SETTING_LABELS["gt_order"]
+    mark = rt.SANITY_MARK
+    assert _cell(main, "PA (%)", Setting=gt, Model=paper.label("mean_pose")) == "10.60"
+    assert _cell(main, "PA (%)", Setting=gt, Model=paper.label("origin_identity")) == "9.70"
+    # above the better baseline (mean_pose, 10.60 %): unmarked; equal or below: marked with the reason
+    assert _cell(main, "Note", Setting=gt, Model="AssemblyDyno") == ""
+    assert _cell(main, "Note", Setting=gt, Model=f"w/o text {mark}") == f"{mark} does not beat the better sanity baseline (mean_pose PA 10.60 %)"
+    assert _cell(main, "PA (%)", Setting=gt, Model=f"ManualPA {mark}") == "5.00 (77.40)"
+    assert _cell(main, "Note", Setting=gt, Model="w/o trajectory") == ""  # not run: nothing to compare
+    assert main.Model.isin([paper.label(b) for b in paper.SANITY_BASELINES]).sum() == 4  # baselines never marked
+    callout = rt.sanity_callout(main)
+    assert callout.count("w/o text") == 2 and callout.count("ManualPA") == 2 and "AssemblyDyno" not in callout
+    assert "mean_pose PA 10.60 %" in callout
+    # read back from CSV (as the page does): the same sentence
+    import io
+
+    back = pd.read_csv(io.StringIO(main.to_csv(index=False)), dtype=str, keep_default_na=False)
+    assert rt.sanity_callout(back) == callout
+
+    ab = rt.ablation_table(metrics)
+    assert _cell(ab, "PA (%)", Model=paper.label("mean_pose")) == "10.60" and _cell(ab, "Group", Model=paper.label("origin_identity")) == "Sanity baseline"
+    masked = rt.masked_table(metrics)
+    assert _cell(masked, "PA (%)", Variant="origin_identity") == "9.70" and _cell(masked, "Masked", Variant="mean_pose") == "-"
+    cat = rt.category_table(metrics)
+    assert f"sim PA (%) {paper.label('mean_pose')}" in cat.columns
+    assert _cell(cat, f"mACD (1e-3) {paper.label('origin_identity')}", Setting=gt, Category="All") == "n/a"
+
+
+def test_one_baseline_run_is_enough_and_every_model_beating_it_is_said():
+    metrics = _with_baselines({"assemblydyno": 0.5, "manualpa": 0.4, "wo_text": 0.45, "wo_trajectory": 0.41, "origin_identity": 0.1})
+    main = rt.main_table(metrics)
+    assert (main.Note == "").all()
+    assert _cell(main, "PA (%)", Setting=paper.SETTING_LABELS["standard"], Model=paper.label("mean_pose")) == "not run"
+    assert rt.sanity_callout(main) == "Every learned model that was run beats the better sanity baseline on static PA."
+    assert rt.better_sanity_baseline(metrics, "gt_order") == ("origin_identity", 0.1)
+    assert rt.better_sanity_baseline({}, "gt_order") is None
 
 
 def test_main_table_ignores_non_aggregate_rows():
@@ -86,12 +152,12 @@ def test_ablation_and_masked_tables():
     assert _cell(ab, "mFCD (1e-3)", Model="w/o L_T") == "6.92 (6.92)"
     assert _cell(ab, "sim SR (%)", Model="w/o L_T") == "25.00 (25.00)"
     assert _cell(ab, "PA (%)", Model="lambda_R = 10") == "not run (79.49)"
-    assert list(ab.Group.unique()) == ["Loss ablation", "Sensitivity"] and len(ab) == 9
+    assert list(ab.Group.unique()) == ["Loss ablation", "Sensitivity", "Sanity baseline"] and len(ab) == 11
     masked = rt.masked_table(metrics)
     assert _cell(masked, "SR (%)", Variant="manualpa_masked") == "9.29 (9.29)"
     assert _cell(masked, "SCD (1e-3)", Variant="manualpa_masked") == "6.02 (6.02)"  # the GT-order row, not the standard one
     assert _cell(masked, "PA (%)", Variant="assemblydyno") == "not run (77.08)"
-    assert list(masked.Masked) == ["no", "yes", "no", "yes"]
+    assert list(masked.Masked) == ["no", "yes", "no", "yes", "-", "-"]
 
 
 def test_classical_table():

@@ -29,11 +29,21 @@ log = logging.getLogger(__name__)
 # file stem -> (title, caption)
 TABLES = {
     "main": ("Part assembly results (Table 2)", "Test split. Each cell: ours (paper). Chamfer x 1e-3, PA / SR in %. "
+             "KD: Kendall's tau-b counting swaps of identical parts as correct (ours, beside the paper's KD); "
+             "KD plain: the plain tau over each part's predicted vs true step (Manual-PA's), no paper number. "
+             "ACD / FCD: quartiles over all parts, a rollout that blew up or is missing counted as failed (inf); "
+             "'executed': the same quartiles with a blown-up rollout scored on the poses it executed (often near its "
+             "start, so lower). 'inf': the quartile falls among failed rollouts. "
+             "Sanity rows: model-free baselines (origin_identity: every part at the centre, unrotated; mean_pose: "
+             "the mean training final pose of its family and kind), heuristic trajectory; "
+             "\u2020: a learned model whose static PA does not beat the better of them (column Note). "
              "'not run': the variant was not trained or evaluated; 'n/a': the run produced no such number."),
-    "per_category": ("Per trajectory category", "Simulation protocol: median ACD, median FCD and simulated PA, "
-                     "AssemblyDyno vs ManualPA; ours (paper)."),
-    "loss_ablation": ("Loss ablations and sensitivity (GT part order)", "ours (paper); mACD / mFCD are the median ACD / FCD."),
-    "masked_diagrams": ("Masked step diagrams (GT part order)", "Up to 2 step diagrams masked, text kept; ours (paper)."),
+    "per_category": ("Per trajectory category", "Simulation protocol: median ACD, median FCD (failed rollouts as inf) and "
+                     "simulated PA, AssemblyDyno vs ManualPA and the sanity baselines; ours (paper)."),
+    "loss_ablation": ("Loss ablations and sensitivity (GT part order)", "ours (paper); mACD / mFCD are the median ACD / FCD, "
+                      "failed rollouts as inf; the sanity baselines below."),
+    "masked_diagrams": ("Masked step diagrams (GT part order)", "Up to 2 step diagrams masked, text kept; ours (paper). "
+                        "The sanity baselines read no diagram."),
     "classical_planning": ("Classical motion planning", "Share of tasks with any plan returned within the time limit, "
                            "from AssemblyDyno's predicted final poses; ours (paper), %."),
     "simulator_sanity": ("Simulator sanity checks", "Ground-truth trajectories replayed in the simulator, the friction "
@@ -223,7 +233,8 @@ def write_report_page(tables_dir: str | Path, figures_dir: str | Path, page: str
         if frame is None and stem in TABLES:
             raise FileNotFoundError(f"{tables_dir / stem}.csv: table missing; run `assemblybench report --only tables` first")
         if frame is not None:
-            sections.append(Section(head, caption, table=frame))
+            note = rt.sanity_callout(frame) if stem == "main" and "Note" in frame.columns else ""
+            sections.append(Section(head, caption, table=frame, note=note))
     for stem, (head, caption) in {**EXTRA_FIGURES, **FIGURES}.items():
         png = figures_dir / f"{stem}.png"
         if not png.exists() and stem in FIGURES:

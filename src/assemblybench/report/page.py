@@ -33,6 +33,7 @@ class Section:
     caption: str = ""
     table: pd.DataFrame | None = None
     figure: Path | None = None  # a PNG
+    note: str = ""  # text shown under the table or figure
 
 
 def _table_html(frame: pd.DataFrame) -> str:
@@ -60,6 +61,8 @@ def report_page(title: str, intro: str, sections: list[Section], manual_links: l
             out.append(_table_html(s.table))
         if s.figure is not None:
             out.append(f"<figure>{_figure_html(s.figure, s.title)}</figure>")
+        if s.note:
+            out.append(f'<p class="note">{escape(s.note)}</p>')
     out.append('<h2 id="manuals">Manuals</h2>')
     if manual_links:
         out.append("<ul>" + "".join(f'<li><a href="{escape(href)}">{escape(label)}</a></li>' for label, href in manual_links) + "</ul>")

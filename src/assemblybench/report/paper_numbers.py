@@ -28,12 +28,17 @@ VARIANT_LABELS = {
     "lambda_sr_10": "lambda_SR = 10",
     "assemblydyno_masked": "AssemblyDyno, masked",
     "manualpa_masked": "ManualPA, masked",
+    # model-free sanity baselines (not in the paper): heuristic trajectory to a fixed guess
+    "origin_identity": "Sanity: origin + identity",
+    "mean_pose": "Sanity: mean pose",
 }
 SETTING_LABELS = {"standard": "Standard setting", "gt_order": "GT part order"}
 
 # the variants of each table, in the paper's row order
 MAIN_VARIANTS = ["assemblydyno", "wo_text", "wo_trajectory", "manualpa"]
 OURS, BASELINE = "assemblydyno", "manualpa"
+# rows added to every results table; a learned model should beat both on PA
+SANITY_BASELINES = ["origin_identity", "mean_pose"]
 ABLATION_VARIANTS = ["assemblydyno", "wo_lp", "wo_lt", "wo_lr", "wo_lsr"]
 SENSITIVITY_VARIANTS = ["lambda_r_1", "lambda_r_10", "lambda_sr_1", "lambda_sr_10"]
 TEXT_ABLATION = "wo_text"

@@ -4,6 +4,10 @@ Every cell reads ``ours (paper)`` in the paper's units (chamfer x 1e3, PA / SR
 in %). A variant that was not run reads ``not run``; a metric the run did not
 produce (no rollouts, say) reads ``n/a``; where the paper reports nothing the
 parenthesis is left out. Nothing is dropped silently and nothing is filled in.
+
+The sanity baselines (``paper.SANITY_BASELINES``, model-free) are rows of every
+model table; in the main table a learned model whose static PA does not beat
+the better of them in that setting is marked with ``SANITY_MARK`` and a note.
 """
 
 from __future__ import annotations
@@ -18,13 +22,16 @@ from .results import aggregate, by_category, display_scale, display_value
 
 NOT_RUN = "not run"
 NOT_AVAILABLE = "n/a"
+SANITY_MARK = "\u2020"  # dagger
 MetricsTables = dict[tuple[str, str], pd.DataFrame]
 
 _MAIN_HEADERS = {
-    "kd": "KD", "scd": "SCD (1e-3)", "pa": "PA (%)", "sr": "SR (%)",
+    "kd": "KD", "kd_plain": "KD plain", "scd": "SCD (1e-3)", "pa": "PA (%)", "sr": "SR (%)",
     "acd_q25": "ACD 25%", "acd_q50": "ACD 50%", "acd_q75": "ACD 75%",
     "fcd_q25": "FCD 25%", "fcd_q50": "FCD 50%", "fcd_q75": "FCD 75%",
     "sim_pa": "sim PA (%)", "sim_sr": "sim SR (%)",
+    "acd_q25_executed": "ACD 25% executed", "acd_q50_executed": "ACD 50% executed", "acd_q75_executed": "ACD 75% executed",
+    "fcd_q25_executed": "FCD 25% executed", "fcd_q50_executed": "FCD 50% executed", "fcd_q75_executed": "FCD 75% executed",
     "macd": "mACD (1e-3)", "mfcd": "mFCD (1e-3)",
 }
 
@@ -34,8 +41,8 @@ def number(metric: str, value: float) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return NOT_AVAILABLE
     if math.isinf(value):
-        return "inf"
-    return f"{value:.3f}" if metric == "kd" else f"{value:.2f}"
+        return "inf"  # a quartile that falls among failed rollouts
+    return f"{value:.3f}" if metric.startswith("kd") else f"{value:.2f}"
 
 
 def cell(metric: str, ours_raw: float | None, paper_value: float | None, run: bool = True) -> str:
@@ -49,11 +56,29 @@ def _medians(agg: dict) -> dict:
     return {**agg, "macd": agg.get("acd_q50"), "mfcd": agg.get("fcd_q50")}
 
 
+def _static_pa(metrics: MetricsTables, variant: str, setting: str) -> float | None:
+    """Raw aggregate PA of a variant that was run, None if not run or not finite."""
+    frame = metrics.get((variant, setting))
+    pa = aggregate(frame).get("pa") if frame is not None else None
+    return pa if pa is not None and math.isfinite(pa) else None
+
+
+def better_sanity_baseline(metrics: MetricsTables, setting: str) -> tuple[str, float] | None:
+    """(name, raw PA) of the sanity baseline with the higher static PA in `setting`; None if neither ran."""
+    run = [(b, pa) for b in paper.SANITY_BASELINES if (pa := _static_pa(metrics, b, setting)) is not None]
+    return max(run, key=lambda x: x[1]) if run else None
+
+
 def main_table(metrics: MetricsTables) -> pd.DataFrame:
-    """Table 2: every main variant in both settings, all metrics."""
+    """Table 2: every main variant and the sanity baselines in both settings, all metrics.
+
+    A learned row whose static PA is not above the better sanity baseline's
+    gets ``SANITY_MARK`` after its name and the reason in column "Note".
+    """
     rows = []
     for setting in ("standard", "gt_order"):
-        for variant in paper.MAIN_VARIANTS:
+        best = better_sanity_baseline(metrics, setting)
+        for variant in [*paper.MAIN_VARIANTS, *paper.SANITY_BASELINES]:
             frame = metrics.get((variant, setting))
             agg = aggregate(frame) if frame is not None else {}
             ref = paper.MAIN.get((setting, variant), {})
@@ -61,25 +86,45 @@ def main_table(metrics: MetricsTables) -> pd.DataFrame:
             for m in _MAIN_HEADERS:
                 if m in ("macd", "mfcd"):
                     continue
-                if m == "kd" and setting == "gt_order":
+                if m.startswith("kd") and setting == "gt_order":
                     row[_MAIN_HEADERS[m]] = "-"  # the order is given
                 else:
                     row[_MAIN_HEADERS[m]] = cell(m, agg.get(m), ref.get(m), frame is not None)
+            row["Note"] = ""
+            pa = _static_pa(metrics, variant, setting)
+            if variant not in paper.SANITY_BASELINES and best is not None and pa is not None and pa <= best[1]:
+                row["Model"] += f" {SANITY_MARK}"
+                row["Note"] = (f"{SANITY_MARK} does not beat the better sanity baseline "
+                               f"({best[0]} PA {number('pa', display_value('pa', best[1]))} %)")
             rows.append(row)
     return pd.DataFrame(rows)
 
 
+def sanity_callout(main: pd.DataFrame) -> str:
+    """One sentence on the learned rows of a main table (as written, or read back from CSV) marked by ``main_table``."""
+    marked = main[main.Model.str.endswith(SANITY_MARK)]
+    if len(marked):
+        items = "; ".join(f"{r.Model.removesuffix(SANITY_MARK).strip()} ({r.Setting}): PA {r['PA (%)']}, {r.Note.removeprefix(SANITY_MARK).strip()}"
+                          for _, r in marked.iterrows())
+        return f"{SANITY_MARK} Learned models whose static PA does not beat the better sanity baseline: {items}."
+    baselines = main[main.Model.isin([paper.label(b) for b in paper.SANITY_BASELINES])]
+    if baselines["PA (%)"].str.startswith(NOT_RUN).all():
+        return "The sanity baselines were not run; no learned model was compared with them."
+    return "Every learned model that was run beats the better sanity baseline on static PA."
+
+
 def category_table(metrics: MetricsTables, categories: list[str] | None = None) -> pd.DataFrame:
-    """Appendix: mACD, mFCD and simulated PA per trajectory category, ours vs ManualPA.
+    """Appendix: mACD, mFCD and simulated PA per trajectory category, ours vs ManualPA and the sanity baselines.
 
     Row "All" takes the whole split's median ACD / FCD and simulated PA (as the
     paper does); the category rows pool that category's parts.
     """
     categories = categories or paper.CATEGORY_ORDER
+    models = (paper.OURS, paper.BASELINE, *paper.SANITY_BASELINES)
     rows = []
     for setting in ("standard", "gt_order"):
         per_variant = {}
-        for variant in (paper.OURS, paper.BASELINE):
+        for variant in models:
             frame = metrics.get((variant, setting))
             if frame is None:
                 per_variant[variant] = None
@@ -92,7 +137,7 @@ def category_table(metrics: MetricsTables, categories: list[str] | None = None) 
             row = {"Setting": paper.SETTING_LABELS[setting], "Category": paper.CATEGORY_LABELS.get(category, category)}
             ref = paper.CATEGORY.get((setting, category), {})
             for metric, head in (("macd", "mACD (1e-3)"), ("mfcd", "mFCD (1e-3)"), ("sim_pa", "sim PA (%)")):
-                for variant in (paper.OURS, paper.BASELINE):
+                for variant in models:
                     values = per_variant[variant]
                     ours = None if values is None else values.get(category, {}).get(metric)
                     row[f"{head} {paper.label(variant)}"] = cell(metric, ours, ref.get(variant, {}).get(metric), values is not None)
@@ -103,7 +148,9 @@ def category_table(metrics: MetricsTables, categories: list[str] | None = None) 
 def ablation_table(metrics: MetricsTables, setting: str = paper.ABLATION_SETTING) -> pd.DataFrame:
     """Appendix: loss ablations and loss-weight sensitivity (GT part order)."""
     rows = []
-    for group, variants in (("Loss ablation", paper.ABLATION_VARIANTS), ("Sensitivity", paper.SENSITIVITY_VARIANTS)):
+    groups = (("Loss ablation", paper.ABLATION_VARIANTS), ("Sensitivity", paper.SENSITIVITY_VARIANTS),
+              ("Sanity baseline", paper.SANITY_BASELINES))
+    for group, variants in groups:
         for variant in variants:
             frame = metrics.get((variant, setting))
             agg = _medians(aggregate(frame)) if frame is not None else {}
@@ -116,14 +163,15 @@ def ablation_table(metrics: MetricsTables, setting: str = paper.ABLATION_SETTING
 
 
 def masked_table(metrics: MetricsTables, setting: str = paper.MASKED_SETTING) -> pd.DataFrame:
-    """Appendix: AssemblyDyno and ManualPA with and without masked step diagrams."""
+    """Appendix: AssemblyDyno and ManualPA with and without masked step diagrams; the sanity baselines read no diagram."""
     rows = []
-    for variant, masked in paper.MASKED_ROWS:
+    for variant, masked in [*paper.MASKED_ROWS, *((b, False) for b in paper.SANITY_BASELINES)]:
         frame = metrics.get((variant, setting))
         agg = aggregate(frame) if frame is not None else {}
         ref = paper.MASKED.get(variant, {})
         model = paper.label(variant.removesuffix("_masked"))
-        row = {"Model": model, "Masked": "yes" if masked else "no", "Variant": variant}
+        masked_text = "-" if variant in paper.SANITY_BASELINES else "yes" if masked else "no"
+        row = {"Model": model, "Masked": masked_text, "Variant": variant}
         for m in ("scd", "pa", "sr"):
             row[_MAIN_HEADERS[m]] = cell(m, agg.get(m), ref.get(m), frame is not None)
         rows.append(row)
@@ -247,4 +295,5 @@ def simulator_settings_table(sim_config: dict | None) -> pd.DataFrame:
 
 
 __all__ = ["main_table", "category_table", "ablation_table", "masked_table", "classical_table", "simulator_table",
+           "better_sanity_baseline", "sanity_callout", "SANITY_MARK",
            "simulator_settings_table", "cell", "number", "NOT_RUN", "NOT_AVAILABLE", "display_scale"]

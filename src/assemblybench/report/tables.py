@@ -24,7 +24,8 @@ def to_markdown(frame: pd.DataFrame) -> str:
 def to_latex(frame: pd.DataFrame, caption: str = "") -> str:
     """A booktabs LaTeX table."""
     def esc(s: str) -> str:
-        return s.replace("&", r"\&").replace("%", r"\%").replace("_", r"\_").replace("#", r"\#")
+        return (s.replace("&", r"\&").replace("%", r"\%").replace("_", r"\_").replace("#", r"\#")
+                .replace("\u2020", r"\textdagger{}"))
 
     cols = "l" + "r" * (len(frame.columns) - 1)
     lines = [r"\begin{table}[htbp]", r"\centering", rf"\caption{{{esc(caption)}}}", rf"\begin{{tabular}}{{{cols}}}",
