@@ -250,8 +250,18 @@ def _mean_losses(model, step, samples, batch_size, device, ctx: Context = SINGLE
 
 def _resumable(spec: dict) -> dict:
     """The part of a spec a resumed run must share (more or fewer epochs are fine)."""
-    train = {k: v for k, v in spec["train"].items() if k not in ("epochs", "order_epochs")}
+    train = {k: v for k, v in spec["train"].items() if k not in ("epochs", "order_epochs", "steps")}
     return {**spec, "train": train}
+
+
+def epochs_of(kind: str, train_cfg: TrainConfig, n_train: int) -> int:
+    """Epochs of a model: ``order_epochs``, ``epochs``, or for a trajectory model with
+    ``steps`` > 0 as many epochs as those optimiser steps need at ``batch_size``."""
+    if kind == "order":
+        return train_cfg.order_epochs
+    if train_cfg.steps > 0:
+        return math.ceil(train_cfg.steps / max(math.ceil(n_train / train_cfg.batch_size), 1))
+    return train_cfg.epochs
 
 
 def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainConfig, train: list[Sample],
@@ -277,21 +287,22 @@ def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainCon
         distributed.convert_batch_norm(model)
     optimiser = torch.optim.AdamW(model.parameters(), lr=train_cfg.lr, weight_decay=train_cfg.weight_decay,
                                   betas=tuple(train_cfg.betas))
-    epochs = train_cfg.order_epochs if kind == "order" else train_cfg.epochs
+    epochs = epochs_of(kind, train_cfg, len(train))
     step = order_step if kind == "order" else (lambda m, b: trajectory_step(m, b, variant, train_cfg.loss_points))
     weights = None if kind == "order" else variant.weights
 
-    start, rows = 0, []
+    start, rows, best = 0, [], None
     if last_path.exists():  # every rank loads it; only rank 0 writes it
         ckpt = torch.load(last_path, map_location=device, weights_only=False)
-        if _resumable(ckpt["spec"]) == _resumable(spec):
+        if _resumable(ckpt["spec"]) == _resumable(spec) and ckpt["epoch"] < epochs:
             model.load_state_dict(ckpt["model_state"])
             optimiser.load_state_dict(ckpt["optimizer_state"])
-            start, rows = ckpt["epoch"] + 1, ckpt["curve"]
+            start, rows, best = ckpt["epoch"] + 1, ckpt["curve"], ckpt.get("best")
             torch.set_rng_state(ckpt["rng"])
             log.info("%s/%s: resuming after epoch %d", variant.name, kind, ckpt["epoch"])
         else:
-            log.info("%s/%s: %s has another configuration; starting afresh", variant.name, kind, last_path)
+            # another configuration, or trained past this run's epochs: its weights are not this run's
+            log.info("%s/%s: %s has another configuration or more epochs; starting afresh", variant.name, kind, last_path)
     net = DistributedDataParallel(model, device_ids=[device] if device.type == "cuda" else None,
                                   broadcast_buffers=False) if ctx.active else model
 
@@ -324,11 +335,19 @@ def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainCon
             losses.update({f"val_{k}": v for k, v in val_losses.items()})
         rows += [{"variant": variant.name, "model": kind, "epoch": epoch, "component": k, "value": v} for k, v in losses.items()]
         bar.set_postfix(loss=f"{losses['total']:.4f}", val=f"{losses.get('val_total', math.nan):.4f}")
+        if train_cfg.select == "val" and "val_total" in losses and (best is None or losses["val_total"] < best["val_total"]):
+            best = {"epoch": epoch, "val_total": losses["val_total"],
+                    "model_state": {k: v.detach().clone() for k, v in model.state_dict().items()}}
         if ctx.is_main:
             _atomic_save({"spec": spec, "model_state": model.state_dict(), "optimizer_state": optimiser.state_dict(),
-                          "epoch": epoch, "curve": rows, "rng": torch.get_rng_state()}, last_path)
+                          "epoch": epoch, "curve": rows, "rng": torch.get_rng_state(), "best": best}, last_path)
     if ctx.is_main:
-        _atomic_save({"spec": spec, "model_state": model.state_dict(), "epochs": epochs}, final_path)
+        # the selected epoch (lowest validation loss) or, without validation or with select: last, the last one
+        chosen = best if best is not None else {"epoch": epochs - 1, "model_state": model.state_dict()}
+        log.info("%s/%s: keeping epoch %d of %d (select = %s)", variant.name, kind, chosen["epoch"], epochs,
+                 train_cfg.select)
+        _atomic_save({"spec": spec, "model_state": chosen["model_state"], "epochs": epochs,
+                      "selected_epoch": chosen["epoch"]}, final_path)
         schema.write_table(pd.DataFrame(rows, columns=schema.TRAINING_CURVE.names), curve_path, schema.TRAINING_CURVE)
     distributed.barrier(ctx)  # no rank goes on (to a resumed run, say) before rank 0's files are written
     return final_path

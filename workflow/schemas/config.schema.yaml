@@ -402,6 +402,9 @@ properties:
       n_points: {type: integer, minimum: 8, default: 64, description: "Points per part fed to PointNet (a seeded subset of the dataset's)."}
       loss_points: {type: integer, minimum: 4, default: 32, description: "Points per part in the chamfer losses (the first of the n_points subset)."}
       device: {type: string, default: auto, description: "auto (cuda if available, else cpu), cpu, cuda or cuda:<i>; also used by the features and predict stages."}
+      steps: {type: integer, minimum: 0, default: 0, description: "If > 0, train each trajectory model for this many optimiser steps (epochs = ceil(steps / batches per epoch)), so a smaller training set gets as many updates; 0: train.epochs."}
+      n_train: {type: integer, minimum: 0, default: 0, description: "Train on the first n_train assemblies of a seeded shuffle of the training split (nested subsets: the data-scaling study); 0: all of it."}
+      select: {type: string, enum: [val, last], default: val, description: "The weights kept as the model: those of the epoch with the lowest validation loss (val; the last epoch when there is no validation split) or of the last epoch."}
       distributed:
         type: object
         default: {}

@@ -54,6 +54,9 @@ class TrainConfig:
     n_points: int = 64  # points per part fed to PointNet
     loss_points: int = 32  # points per part in the chamfer losses
     device: str = "auto"  # auto | cpu | cuda | cuda:<i>
+    steps: int = 0  # > 0: optimiser steps of a trajectory model (sets its epochs); 0: epochs
+    n_train: int = 0  # > 0: the first n of a seeded shuffle of the training split
+    select: str = "val"  # keep the epoch of lowest validation loss ("val") or the last ("last")
     seed: int = 0
 
     @classmethod

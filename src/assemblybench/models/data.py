@@ -138,6 +138,15 @@ def load_samples(dataset: Dataset, features_dir, split: str, n_points: int, seed
     return samples
 
 
+def nested_subset(samples: list[Sample], n: int, seed: int) -> list[Sample]:
+    """The first `n` samples of a seeded shuffle (all when n <= 0 or n >= len): subsets for
+    growing n are nested, so a data-scaling curve adds data without swapping any."""
+    if n <= 0 or n >= len(samples):
+        return samples
+    order = np.random.default_rng([seed, 7]).permutation(len(samples))
+    return [samples[i] for i in sorted(order[:n])]
+
+
 def oversized(assembly_id: str, n_parts: int, max_parts: int) -> str:
     return (f"{assembly_id}: {n_parts} parts exceed model.max_parts = {max_parts}; skipped (raise model.max_parts "
             f"to include it; without a prediction it counts as failed)")

@@ -10,7 +10,7 @@ import logging
 from ..io.dataset import Dataset
 from ..models.config import ModelConfig, TrainConfig, load_variant
 from ..distributed import DistributedConfig, session
-from ..models.data import load_samples
+from ..models.data import load_samples, nested_subset
 from ..train import fit, resolve_device
 from ._common_ml import add_common, read_config, set_threads, setup_logging
 
@@ -37,6 +37,7 @@ def run_train(args) -> None:
     dataset = Dataset(args.dataset)
     masked = variant.mask_steps > 0
     train = load_samples(dataset, args.features, "train", train_cfg.n_points, seed, masked, model_cfg.max_parts)
+    train = nested_subset(train, train_cfg.n_train, seed)
     val = load_samples(dataset, args.features, "val", train_cfg.n_points, seed, masked, model_cfg.max_parts)
     kinds = ["order", "trajectory"] if args.model == "all" else [args.model]
     with session(parallel, resolve_device(train_cfg.device)) as (ctx, device):
