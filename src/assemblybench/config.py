@@ -1,4 +1,4 @@
-"""Loading the workflow configuration outside Snakemake, and the code digests rules use.
+"""Loading the workflow configuration outside Snakemake, and the code digests of in-package caches.
 
 Rules pass each stage its config sections as a JSON string; by hand a stage
 can be given the YAML file instead. Both go through the same schema, which
@@ -47,8 +47,9 @@ def dataclass_from(cls, section: dict | None):
 def code_digest(*modules: str) -> str:
     """sha256 over the source of the named modules/subpackages of assemblybench.
 
-    A rule passes this as a param, so editing the code it runs re-triggers it
-    while edits elsewhere (a plot, say) leave its outputs alone.
+    Caches inside a stage (dataset, manuals, rollouts) key on it, so new code
+    never reuses an old result. Rules use `digest.stage_digest`, which follows
+    the imports instead of a list.
     """
     digest = hashlib.sha256()
     for name in sorted(modules):

@@ -11,7 +11,7 @@ rule bench_dataset:
         f"{BENCH}/bench_dataset.tsv"
     params:
         config=stage_config("dataset", "planner", "trajectory"),
-        code=code_digest("geometry", "planning", "io", "dataset", "benchmarks"),
+        code=stage_digest("bench-dataset"),
         n=config["bench"]["dataset_assemblies"],
     threads: 2
     shell:
@@ -29,7 +29,7 @@ rule bench_render:
         f"{BENCH}/bench_render.tsv"
     params:
         config=stage_config("bench"),
-        code=code_digest("manuals", "stages/bench"),
+        code=stage_digest("bench-render"),
     shell:
         "assemblybench bench-render --config {params.config:q} --out {output.table} 2> {log}"
 
@@ -46,7 +46,7 @@ rule bench_rollouts:
         f"{BENCH}/bench_rollouts.tsv"
     params:
         config=stage_config("bench", "sim"),
-        code=code_digest("sim", "stages/bench", "stages/simulate"),
+        code=stage_digest("bench-rollouts"),
         dataset=DATASET,
     shell:
         "assemblybench bench-rollouts --dataset {params.dataset} --config {params.config:q} --out {output.table} 2> {log}"
@@ -62,7 +62,7 @@ rule bench_training:
         f"{BENCH}/bench_training.tsv"
     params:
         config=stage_config("model", "train"),
-        code=code_digest("models", "train", "bench_training", "stages/bench"),
+        code=stage_digest("bench-training"),
     threads: 2
     shell:
         "assemblybench bench-training --config {params.config:q} --threads {threads} --out {output.table} 2> {log}"

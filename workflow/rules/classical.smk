@@ -18,7 +18,7 @@ rule classical_planning:
         f"{BENCH}/classical_planning.tsv"
     params:
         config=stage_config("classical"),
-        code=code_digest("baselines/classical", "baselines/fcl_scene", "stages/classical", "io"),
+        code=stage_digest("classical"),
         dataset=DATASET,
     shell:
         "assemblybench classical --dataset {params.dataset} --predictions {input.predictions} "

@@ -7,7 +7,7 @@ rule dataset_build:
         f"{BENCH}/dataset_build.tsv"
     params:
         config=stage_config("dataset", "planner", "trajectory"),
-        code=code_digest("geometry", "planning", "io", "dataset"),
+        code=stage_digest("dataset"),
         out=DATASET,
     threads: config["dataset"]["workers"]
     shell:
@@ -27,7 +27,7 @@ rule dataset_stats:
     benchmark:
         f"{BENCH}/dataset_stats.tsv"
     params:
-        code=code_digest("report/dataset_stats", "report/tables"),
+        code=stage_digest("dataset-stats"),
         dataset=DATASET,
     shell:
         "assemblybench dataset-stats --dataset {params.dataset} --table {output.table} --csv {output.csv} "

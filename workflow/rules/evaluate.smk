@@ -23,7 +23,7 @@ rule evaluate_variant:
         f"{BENCH}/evaluate/{{variant}}_{{setting}}.tsv"
     params:
         config=stage_config("metrics"),
-        code=code_digest("metrics", "io", "stages/evaluate"),
+        code=stage_digest("evaluate"),
         dataset=DATASET,
         rollouts=lambda wildcards, input: f"--rollouts {input.rollouts}" if hasattr(input, "rollouts") else "",
     shell:
@@ -45,7 +45,7 @@ rule evaluate_gt_sim:
         f"{BENCH}/evaluate/ground_truth_sim.tsv"
     params:
         config=stage_config("metrics"),
-        code=code_digest("metrics", "io", "stages/evaluate"),
+        code=stage_digest("evaluate-gt-sim"),
         dataset=DATASET,
     shell:
         "assemblybench evaluate-gt-sim --dataset {params.dataset} --rollouts {input.rollouts} "
@@ -64,7 +64,7 @@ rule evaluate_text_effect:
         f"{BENCH}/evaluate/text_effect_{{variant}}_vs_{{ablation}}_{{setting}}.tsv"
     params:
         config=stage_config("metrics"),
-        code=code_digest("metrics", "stages/evaluate"),
+        code=stage_digest("evaluate-text-effect"),
     shell:
         "assemblybench evaluate-text-effect --full {input.full} --ablation {input.ablation} "
         "--out {output} --config {params.config:q} --log {log}"

@@ -14,7 +14,7 @@ rule features_encode:
         f"{BENCH}/features_encode.tsv"
     params:
         config=stage_config("features", "train"),
-        code=code_digest("features"),
+        code=stage_digest("features"),
         dataset=DATASET,
         manuals=f"{RESULTS}/manuals",
         out=f"{RESULTS}/features",

@@ -18,7 +18,7 @@ rule manuals_render:
         f"{BENCH}/manuals_render.tsv"
     params:
         config=stage_config("manuals"),
-        code=code_digest("manuals", "io", "geometry"),
+        code=stage_digest("manuals"),
         dataset=DATASET,
         out=MANUALS,
     shell:

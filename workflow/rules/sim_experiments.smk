@@ -37,7 +37,7 @@ rule simulate_gt_arm:
         f"{BENCH}/simulate_gt_arm/{{arm}}.tsv"
     params:
         config=stage_config("sim", "sim_experiments"),  # the arms' margin and offset live in sim_experiments
-        code=code_digest("sim", "sim_experiments", "stages/simulate", "stages/sim_experiments", "io"),
+        code=stage_digest("simulate-gt-arm"),
         flags=lambda wildcards: _arm_flags(wildcards.arm),
         dataset=DATASET,
     threads: config["sim"]["workers"]
@@ -58,7 +58,7 @@ rule friction_ablation:
         f"{BENCH}/friction_ablation.tsv"
     params:
         config=stage_config("sim", "metrics", "sim_experiments"),
-        code=code_digest("metrics", "sim_experiments", "stages/sim_experiments", "stages/evaluate", "io"),
+        code=stage_digest("friction-table"),
         dataset=DATASET,
         arms=lambda wildcards, input: " ".join(f"--{arm.replace('_', '-')} {input[arm]}" for arm in FRICTION_ARMS),
     shell:
@@ -79,7 +79,7 @@ rule physics_postprocess:
         f"{BENCH}/physics_postprocess.tsv"
     params:
         config=stage_config("sim", "metrics", "sim_experiments"),
-        code=code_digest("sim", "metrics", "sim_experiments", "stages/sim_experiments", "stages/evaluate", "io"),
+        code=stage_digest("postprocess"),
         dataset=DATASET,
     threads: config["sim"]["workers"]
     shell:

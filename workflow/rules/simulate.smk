@@ -13,7 +13,7 @@ rule simulate_rollouts:
         f"{BENCH}/simulate_rollouts/{{variant}}/{{setting}}.tsv"
     params:
         config=stage_config("sim"),
-        code=code_digest("sim", "stages/simulate", "io"),
+        code=stage_digest("simulate"),
         dataset=DATASET,
     threads: config["sim"]["workers"]
     shell:
@@ -32,7 +32,7 @@ rule simulate_ground_truth:
         f"{BENCH}/simulate_ground_truth.tsv"
     params:
         config=stage_config("sim"),
-        code=code_digest("sim", "stages/simulate", "io"),
+        code=stage_digest("simulate-gt"),
         dataset=DATASET,
     threads: config["sim"]["workers"]
     shell:

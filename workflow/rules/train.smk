@@ -26,7 +26,7 @@ rule train_order:
         f"{BENCH}/train_order/{{order_key}}.tsv"
     params:
         config=stage_config("features", "model", "train"),
-        code=code_digest("models", "train"),
+        code=stage_digest("train"),
         row=lambda wildcards: order_row(wildcards.order_key),
         variant=lambda wildcards: VARIANT_OF_ORDER[wildcards.order_key],
         variants=VARIANTS_FILE,
@@ -56,7 +56,7 @@ rule train_variant:
         f"{BENCH}/train_variant/{{variant}}.tsv"
     params:
         config=stage_config("features", "model", "train"),
-        code=code_digest("models", "train"),
+        code=stage_digest("train"),
         row=lambda wildcards: variant_row(wildcards.variant),
         variants=VARIANTS_FILE,
         features=f"{RESULTS}/features",
