@@ -1,5 +1,5 @@
-"""Shared test fixtures: where the real example assemblies live, the project's default config,
-and a one-step peg-in-hole dataset."""
+"""Shared test fixtures: where the real example assemblies live (tests/data, carried by the
+repository), the project's default config, and a one-step peg-in-hole dataset."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-REAL_ASSEMBLIES = Path(__file__).resolve().parents[2] / "shared" / "real_assemblies"
+REAL_ASSEMBLIES = Path(__file__).resolve().parent / "data" / "real_assemblies"
 DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "config" / "config.yaml"
 
 
@@ -20,8 +20,9 @@ def default_config() -> dict:
 
 @pytest.fixture(scope="session")
 def real_assemblies() -> Path:
+    # the data ships with the repository: a missing folder is a broken checkout, not a reason to skip
     if not REAL_ASSEMBLIES.is_dir():
-        pytest.skip(f"real example assemblies not found at {REAL_ASSEMBLIES} (a copy of shared/ beside the repo)")
+        raise FileNotFoundError(f"{REAL_ASSEMBLIES}: the real example assemblies are missing from the checkout")
     return REAL_ASSEMBLIES
 
 

@@ -32,7 +32,6 @@ from assemblybench.baselines.fcl_scene import MeshScene, bvh_model  # noqa: E402
 from assemblybench.geometry.transforms import quat_angle, quat_slerp  # noqa: E402
 from assemblybench.io import schema  # noqa: E402
 
-REAL = Path(__file__).resolve().parents[2] / "shared" / "real_assemblies"
 IDENTITY = np.array([1.0, 0, 0, 0, 0, 0, 0])
 HOLE_R = 0.005  # 40 x 40 x 20 mm block with a 10 mm through hole along z
 PEG_R = 0.0025  # 2.5 mm clearance all round
@@ -156,10 +155,8 @@ def test_planning_is_deterministic_given_the_seed(block_model):
 
 
 @pytest.mark.slow
-def test_real_plug_into_socket():
-    folder = REAL / "automate_00004"
-    if not folder.exists():
-        pytest.skip(f"real assemblies not found at {folder}")
+def test_real_plug_into_socket(real_assemblies):
+    folder = real_assemblies / "automate_00004"
     plug = trimesh.load(folder / "asset_plug.obj", force="mesh")
     socket = trimesh.load(folder / "asset_socket.obj", force="mesh")
     centre = plug.centroid.copy()

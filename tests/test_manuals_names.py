@@ -1,6 +1,5 @@
 """Part naming: the shape classifier on hand-made primitives, grouping, unique names."""
 
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,7 +16,6 @@ from assemblybench.manuals.names import (
 )
 
 C = trimesh.creation
-REAL = Path(__file__).resolve().parents[2] / "shared" / "real_assemblies"
 
 
 def _moved(mesh, offset):
@@ -104,9 +102,8 @@ def test_name_parts_groups_identical_parts_and_names_are_clean():
         assert not set(name.split()) & BANNED_WORDS
 
 
-@pytest.mark.skipif(not (REAL / "ikea_desk_alex").exists(), reason="shared/real_assemblies not present")
-def test_real_desk_names_are_unique_and_generic():
-    meshes = [trimesh.load(REAL / "ikea_desk_alex" / f"{i:02d}.obj", force="mesh") for i in range(11)]
+def test_real_desk_names_are_unique_and_generic(real_assemblies):
+    meshes = [trimesh.load(real_assemblies / "ikea_desk_alex" / f"{i:02d}.obj", force="mesh") for i in range(11)]
     groups, names, _ = name_parts(meshes, [None] * 11)
     assert len(set(names)) == len(names) == groups.max() + 1
     assert groups[8] == groups[9]  # the two identical drawer sides

@@ -11,7 +11,6 @@ import trimesh
 from assemblybench.geometry.frames import to_canonical
 from assemblybench.io import schema
 
-REAL = Path(__file__).resolve().parents[2] / "shared" / "real_assemblies"
 T = 12
 
 
@@ -70,16 +69,16 @@ def write_dataset(root: Path, assemblies: list[dict]) -> Path:
     return root
 
 
-def real_assemblies() -> list[dict]:
+def real_examples(real: Path) -> list[dict]:
     out = []
-    lift = json.loads((REAL / "automate_disassembly_dist.json").read_text())
+    lift = json.loads((real / "automate_disassembly_dist.json").read_text())
     for folder in ("automate_00004", "automate_00007"):
-        socket = trimesh.load(REAL / folder / "asset_socket.obj", force="mesh")
-        plug = trimesh.load(REAL / folder / "asset_plug.obj", force="mesh")
+        socket = trimesh.load(real / folder / "asset_socket.obj", force="mesh")
+        plug = trimesh.load(real / folder / "asset_plug.obj", force="mesh")
         dist = float(next(v for k, v in lift.items() if folder.split("_")[1] in k)) if lift else 0.05
         out.append(dict(id=folder, meshes=[socket, plug], part_ids=["socket", "plug"], kinds=[None, None],
                         offsets=[np.zeros(3), np.array([0, 0, 1.5 * dist])], categories=["stationary", "insertion"]))
-    desk = [trimesh.load(REAL / "ikea_desk_alex" / f"{i:02d}.obj", force="mesh") for i in range(11)]
+    desk = [trimesh.load(real / "ikea_desk_alex" / f"{i:02d}.obj", force="mesh") for i in range(11)]
     y_up_to_z_up = trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0])
     for m in desk:
         m.apply_transform(y_up_to_z_up)
@@ -91,10 +90,8 @@ def real_assemblies() -> list[dict]:
 
 
 @pytest.fixture(scope="module")
-def real_dataset(tmp_path_factory):
-    if not REAL.exists():
-        pytest.skip("shared/real_assemblies not present")
-    return write_dataset(tmp_path_factory.mktemp("dataset"), real_assemblies())
+def real_dataset(tmp_path_factory, real_assemblies):
+    return write_dataset(tmp_path_factory.mktemp("dataset"), real_examples(real_assemblies))
 
 
 from assemblybench.manuals.build import build_manuals, read_segmentation  # noqa: E402

@@ -2,7 +2,6 @@
 
 import json
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,17 +12,14 @@ from assemblybench.io.importers import import_folder
 from assemblybench.metrics.config import MetricsConfig
 from assemblybench.metrics.evaluation import GroundTruth, evaluate_assembly
 
-REAL = Path(__file__).resolve().parents[2] / "shared" / "real_assemblies"
 T = 12
 
 
 @pytest.fixture(scope="module")
-def plug_socket():
-    folder = REAL / "automate_00004"
-    if not folder.exists():
-        pytest.skip(f"real assemblies not found at {REAL} (the repository's parent holds shared/real_assemblies)")
+def plug_socket(real_assemblies):
+    folder = real_assemblies / "automate_00004"
     assembly = import_folder(folder, "automate")
-    lift = json.loads((REAL / "automate_disassembly_dist.json").read_text())["asset_00004"]
+    lift = json.loads((real_assemblies / "automate_disassembly_dist.json").read_text())["asset_00004"]
     order = sorted(assembly.parts, key=lambda p: p.part_id != "socket")  # socket first, then plug
     points, trajectories = [], []
     for part in order:

@@ -43,15 +43,11 @@ def test_a_part_at_the_centre_moves_up():
     assert traj[1, 0, 4:] == pytest.approx([0, 0, math.sqrt(3) / 2])
 
 
-def test_heuristic_on_a_real_assembly():
+def test_heuristic_on_a_real_assembly(real_assemblies):
     """The IKEA desk (already assembled): every part but the base starts farther from the centre and ends in place."""
-    from pathlib import Path
-
     import trimesh
 
-    root = Path(__file__).resolve().parents[2] / "shared" / "real_assemblies" / "ikea_desk_alex"
-    if not root.exists():
-        pytest.skip(f"{root} not present (real assemblies live beside the repository)")
+    root = real_assemblies / "ikea_desk_alex"
     meshes = [trimesh.load(p, force="mesh") for p in sorted(root.glob("*.obj"))]
     points = [np.asarray(trimesh.sample.sample_surface(m, 200, seed=i)[0]) for i, m in enumerate(meshes)]
     poses = np.tile([1.0, 0, 0, 0, 0, 0, 0], (len(meshes), 1))  # points already in the assembled world frame

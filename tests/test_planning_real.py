@@ -1,9 +1,8 @@
-"""The planner on real CAD assemblies (shared/real_assemblies): AutoMate plugs,
+"""The planner on real CAD assemblies (tests/data/real_assemblies): AutoMate plugs,
 the ASAP beam, the IKEA Alex desk, loaded directly with trimesh."""
 
 import json
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,8 +11,7 @@ from scipy.spatial.transform import Rotation
 
 from assemblybench.planning import CATEGORIES, PlannerConfig, plan_assembly
 
-REAL = Path(__file__).resolve().parents[2] / "shared" / "real_assemblies"
-pytestmark = pytest.mark.skipif(not REAL.is_dir(), reason=f"real assemblies not found at {REAL} (shared/ beside the repo)")
+from conftest import REAL_ASSEMBLIES as REAL
 
 
 def load_folder(name: str) -> tuple[list[str], list[trimesh.Trimesh]]:
