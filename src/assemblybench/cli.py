@@ -22,7 +22,8 @@ COMMANDS = {
     "simulate-gt-arm": "sim_experiments", "friction-table": "sim_experiments", "postprocess": "sim_experiments",
     "evaluate": "evaluate", "evaluate-gt-sim": "evaluate", "evaluate-text-effect": "evaluate",
     "classical": "classical",
-    "report": "report",
+    "report": "report", "fit-table": "generalisation", "scaling-table": "generalisation",
+    "readme-results": "readme",
     "bench-dataset": "bench", "bench-render": "bench", "bench-rollouts": "bench", "bench-training": "bench",
 }
 STAGE_MODULES = list(dict.fromkeys(f"assemblybench.stages.{m}" for m in COMMANDS.values()))

@@ -326,6 +326,17 @@ properties:
         default: gt_order
         description: Setting of the post-processed predictions.
 
+  scaling:
+    type: object
+    default: {}
+    description: "The data-scaling study (target `scaling`, not part of the default run): trajectory models trained on nested subsets of the training split (train.n_train), each for the same number of optimiser steps, evaluated statically in the GT-order setting on the test split. Each size reuses the variant's order model, trained on the whole split (the GT-order setting does not use it)."
+    additionalProperties: false
+    properties:
+      sizes: {type: array, items: {type: integer, minimum: 1}, default: [15, 30, 60, 120, 240], description: "Training assemblies of each model (nested: the first n of one seeded shuffle); a size above the split is the whole split."}
+      variants: {type: array, items: {type: string}, default: [assemblydyno, manualpa], description: "Learned variants (rows of the variants table) to train at every size."}
+      steps: {type: integer, minimum: 1, default: 1500, description: "Optimiser steps of every model (train.steps), whatever its training set's size."}
+      baselines: {type: array, items: {type: string}, default: [origin_identity, mean_pose], description: "Sanity-baseline variants drawn as reference lines (mean_pose averages the whole training split)."}
+
   report:
     type: object
     default: {}

@@ -1,0 +1,113 @@
+"""Fit versus generalisation, and the data-scaling curve, from METRICS tables.
+
+* ``fit_table``: static PA, SR and SCD (GT-order setting) of each variant on the
+  training split beside the test split, with percentile-bootstrap intervals of
+  PA over assemblies: how much of what a model fits carries over.
+* ``scaling_table``: the same metrics for models trained on nested subsets of one
+  training split (``train.n_train``), evaluated on the fixed test split.
+
+Both read the aggregate rows (no assembly, part, step, k or category) for the
+point values and the per-assembly ``pa`` rows for the intervals.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..metrics.stats import bootstrap_interval
+
+SUMMARY = ("pa", "sr", "scd")
+
+
+def summarise(metrics: pd.DataFrame, setting: str = "gt_order", level: float = 0.95, n_resamples: int = 1000,
+              seed: int = 0) -> dict[str, float]:
+    """PA, SR, SCD of one METRICS table in `setting`, with a bootstrap interval of PA and the assembly count."""
+    m = metrics[metrics.setting == setting]
+    if m.empty:
+        raise ValueError(f"no {setting} rows in the metrics table")
+    agg = m[m.assembly_id.isna() & m.part_id.isna() & m.step.isna() & m.k.isna() & m.category.isna()]
+    values = dict(zip(agg.metric, agg.value))
+    missing = [k for k in SUMMARY if k not in values]
+    if missing:
+        raise ValueError(f"the metrics table has no aggregate {missing} rows")
+    per_assembly = m[m.assembly_id.notna() & m.part_id.isna() & m.step.isna() & (m.metric == "pa")].value.to_numpy()
+    lo, hi = bootstrap_interval(per_assembly, level, n_resamples, seed) if len(per_assembly) else (np.nan, np.nan)
+    return {**{k: float(values[k]) for k in SUMMARY}, "pa_lo": lo, "pa_hi": hi, "n_assemblies": len(per_assembly)}
+
+
+def fit_table(train: dict[str, pd.DataFrame], test: dict[str, pd.DataFrame], **kw) -> pd.DataFrame:
+    """One row per (variant, split): the GT-order metrics of `train[v]` and `test[v]` (METRICS tables)."""
+    rows = []
+    for variant in test:
+        for split, tables in (("train", train), ("test", test)):
+            if variant in tables:
+                rows.append({"variant": variant, "split": split, **summarise(tables[variant], **kw)})
+    return pd.DataFrame(rows)
+
+
+def scaling_table(runs: list[tuple[int, str, pd.DataFrame]], **kw) -> pd.DataFrame:
+    """``runs``: (n_train, variant, METRICS of its test predictions) -> the data_scaling table
+    (columns n_train, variant, setting, pa, sr, scd, pa_lo, pa_hi, n_assemblies)."""
+    rows = [{"n_train": n, "variant": v, "setting": "gt_order", **summarise(m, **kw)} for n, v, m in runs]
+    return pd.DataFrame(rows).sort_values(["variant", "n_train"], ignore_index=True)
+
+
+def percent_cell(value: float, lo: float | None = None, hi: float | None = None) -> str:
+    if not np.isfinite(value):
+        return "-"
+    cell = f"{100 * value:.1f}"
+    return cell + (f" [{100 * lo:.1f}, {100 * hi:.1f}]" if lo is not None and np.isfinite(lo) else "")
+
+
+def fit_markdown(table: pd.DataFrame, level: float = 0.95) -> str:
+    """Train beside test per variant: PA with its interval, SR, SCD x 1e3."""
+    lines = [f"| Model | train PA (%) [{level:.0%} CI] | test PA (%) [{level:.0%} CI] | train SR (%) | test SR (%) | "
+             "train SCD (1e-3) | test SCD (1e-3) |", "|---|---|---|---|---|---|---|"]
+    for variant, rows in table.groupby("variant", sort=False):
+        by = {r.split: r for r in rows.itertuples()}
+        tr, te = by.get("train"), by.get("test")
+
+        def cell(r, key):
+            if r is None:
+                return "not run"
+            if key == "pa":
+                return percent_cell(r.pa, r.pa_lo, r.pa_hi)
+            return percent_cell(getattr(r, key)) if key == "sr" else f"{1e3 * r.scd:.2f}"
+
+        lines.append(f"| {variant} | {cell(tr, 'pa')} | {cell(te, 'pa')} | {cell(tr, 'sr')} | {cell(te, 'sr')} | "
+                     f"{cell(tr, 'scd')} | {cell(te, 'scd')} |")
+    return "\n".join(lines) + "\n"
+
+
+def scaling_figure(table: pd.DataFrame, baselines: dict[str, float], path_stem: Path) -> list[Path]:
+    """Test PA (with its interval) and SCD against the number of training assemblies, log x;
+    the sanity baselines' test PA as horizontal lines. Writes <stem>.png and .pdf."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax_pa, ax_scd) = plt.subplots(1, 2, figsize=(9, 3.4))
+    for variant, rows in table.groupby("variant"):
+        rows = rows.sort_values("n_train")
+        line = ax_pa.plot(rows.n_train, 100 * rows.pa, marker="o", label=variant)[0]
+        ax_pa.fill_between(rows.n_train, 100 * rows.pa_lo, 100 * rows.pa_hi, color=line.get_color(), alpha=0.15)
+        ax_scd.plot(rows.n_train, 1e3 * rows.scd, marker="o", label=variant, color=line.get_color())
+    for (name, pa), style in zip(sorted(baselines.items()), ("--", ":", "-.")):
+        ax_pa.axhline(100 * pa, color="grey", linestyle=style, label=f"{name} (no model)")
+    for ax, label in ((ax_pa, "test PA (%), GT order"), (ax_scd, "test SCD (1e-3), GT order")):
+        ax.set_xscale("log")
+        ax.set_xlabel("training assemblies")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    ax_pa.legend(fontsize=7)
+    fig.tight_layout()
+    out = [path_stem.with_suffix(".png"), path_stem.with_suffix(".pdf")]
+    path_stem.parent.mkdir(parents=True, exist_ok=True)
+    for p in out:
+        fig.savefig(p, dpi=150)
+    plt.close(fig)
+    return out

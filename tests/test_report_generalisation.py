@@ -1,0 +1,44 @@
+"""Fit vs generalisation and data-scaling tables from hand-made METRICS tables."""
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from assemblybench.report.generalisation import fit_markdown, fit_table, scaling_figure, scaling_table, summarise
+
+
+def metrics(variant, pa_per_assembly, sr=0.0, scd=0.02, setting="gt_order"):
+    """A METRICS-shaped frame: aggregate pa/sr/scd rows and per-assembly pa rows."""
+    rows = [dict(variant=variant, setting=setting, metric=m, value=v, assembly_id=None, part_id=None, step=None, k=None,
+                 category=None) for m, v in (("pa", float(np.mean(pa_per_assembly))), ("sr", sr), ("scd", scd))]
+    rows += [dict(variant=variant, setting=setting, metric="pa", value=float(v), assembly_id=f"a{i}", part_id=None,
+                  step=None, k=None, category=None) for i, v in enumerate(pa_per_assembly)]
+    return pd.DataFrame(rows)
+
+
+def test_summary_reads_aggregates_and_bootstraps_assemblies():
+    s = summarise(metrics("m", [0.0, 0.5, 1.0, 0.5]), n_resamples=200)
+    assert s["pa"] == pytest.approx(0.5) and s["scd"] == 0.02 and s["n_assemblies"] == 4
+    assert 0.0 <= s["pa_lo"] <= 0.5 <= s["pa_hi"] <= 1.0
+    with pytest.raises(ValueError, match="standard"):
+        summarise(metrics("m", [1.0]), setting="standard")
+
+
+def test_fit_table_puts_train_beside_test():
+    table = fit_table({"m": metrics("m", [1.0, 1.0]), "b": metrics("b", [0.2, 0.2])},
+                      {"m": metrics("m", [0.5, 0.0]), "b": metrics("b", [0.2, 0.2])}, n_resamples=50)
+    got = table.set_index(["variant", "split"]).pa
+    assert got[("m", "train")] == 1.0 and got[("m", "test")] == 0.25 and got[("b", "test")] == pytest.approx(0.2)
+    text = fit_markdown(table)
+    assert "| m | 100.0 [100.0, 100.0] | 25.0 [" in text and text.count("\n") == 4
+
+
+def test_scaling_table_and_figure(tmp_path):
+    runs = [(60, "m", metrics("m", [0.5, 0.5])), (15, "m", metrics("m", [0.1, 0.1])), (30, "m", metrics("m", [0.3, 0.3]))]
+    table = scaling_table(runs, n_resamples=50)
+    assert list(table.n_train) == [15, 30, 60] and list(table.columns[:6]) == ["n_train", "variant", "setting", "pa", "sr", "scd"]
+    assert table.pa.tolist() == pytest.approx([0.1, 0.3, 0.5])
+    files = scaling_figure(table, {"mean_pose": 0.2}, tmp_path / "figures" / "data_scaling")
+    assert all(f.stat().st_size > 1000 for f in files) and not math.isnan(table.pa_lo.iloc[0])
