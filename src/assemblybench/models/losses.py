@@ -12,6 +12,7 @@ distance of ``chamfer.py``:
 * L_RMSE = 1/(NTP) sum || R^ p - R p ||^2   (Manual-PA's point error under rotation)
 
 L = sum of lambda_X L_X. L_P is averaged over assemblies, the others over real parts.
+Every term is computed for the whole batch at once (padded parts masked or taken out).
 """
 
 from __future__ import annotations
@@ -54,24 +55,28 @@ def quat_to_matrix(q: torch.Tensor) -> torch.Tensor:
 
 
 def rotate(q: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
-    """q (B, N, T, 4), points (B, N, P, 3) -> (B, N, T, P, 3)."""
-    return torch.einsum("bntij,bnpj->bntpi", quat_to_matrix(q), points)
+    """q (..., T, 4), points (..., P, 3) -> (..., T, P, 3): the points under each rotation."""
+    return torch.matmul(points[..., None, :, :], quat_to_matrix(q).transpose(-1, -2))
+
+
+def place(pose: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
+    """pose (..., 7), points (..., P, 3) -> (..., P, 3): the points at the pose."""
+    return rotate(pose[..., None, :4], points)[..., 0, :, :] + pose[..., None, 4:]
 
 
 def match_targets(pred: torch.Tensor, target: torch.Tensor, points: torch.Tensor, groups: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     """Reorder `target` (B, N, T, 7) inside each group of identical parts to best fit `pred`.
 
-    Cost of giving part a the trajectory of part c: two-way chamfer of a's
-    points at its predicted and at c's true final pose, clamped at 1 (Manual-PA).
+    Cost of giving part a the trajectory of part c: two-way chamfer of a's points
+    at its predicted final pose and c's points (the same shape) at c's true one,
+    clamped at 1 (Manual-PA). Only pairs inside groups of two or more are computed.
     """
     with torch.no_grad():
-        def place(pose):  # (B, N, 7) -> (B, N, P, 3)
-            return torch.einsum("bnij,bnpj->bnpi", quat_to_matrix(pose[..., :4]), points) + pose[:, :, None, 4:]
-
-        p_final, t_final = place(pred[:, :, -1]), place(target[:, :, -1])
-        B, N, P, _ = points.shape
-        cost = chamfer(p_final[:, :, None].expand(B, N, N, P, 3).reshape(B, N * N, P, 3),
-                       t_final[:, None].expand(B, N, N, P, 3).reshape(B, N * N, P, 3)).reshape(B, N, N).clamp(max=1.0)
+        same = (groups[:, :, None] == groups[:, None, :]) & mask[:, :, None] & mask[:, None, :]
+        b, a, c = (same & (same.sum(-1) >= 2)[:, :, None]).nonzero(as_tuple=True)
+        B, N = mask.shape
+        cost = pred.new_full((B, N, N), torch.inf)
+        cost[b, a, c] = chamfer(place(pred[b, a, -1], points[b, a]), place(target[b, c, -1], points[b, c])).clamp(max=1.0)
         index = match_identical_parts(cost, groups, mask)
     return torch.gather(target, 1, index[:, :, None, None].expand_as(target))
 
@@ -80,29 +85,29 @@ def trajectory_losses(pred: torch.Tensor, target: torch.Tensor, points: torch.Te
     """Each loss term, pred/target (B, N, T, 7) already matched, points (B, N, P, 3), mask (B, N)."""
     B, N, T, _ = pred.shape
     P = points.shape[2]
-    m = mask.float()
-    n_parts = m.sum().clamp(min=1)
 
-    # L_P: the whole assembly at the final time
-    pose_pred, pose_true = pred[:, :, -1], target[:, :, -1]
-    final_pred = rotate(pose_pred[:, :, None, :4], points)[:, :, 0] + pose_pred[:, :, None, 4:]
-    final_true = rotate(pose_true[:, :, None, :4], points)[:, :, 0] + pose_true[:, :, None, 4:]
+    # L_P: the whole assembly at the final time, padded parts masked out
+    final_pred = place(pred[:, :, -1], points).reshape(B, N * P, 3)
+    final_true = place(target[:, :, -1], points).reshape(B, N * P, 3)
     point_mask = mask[:, :, None].expand(B, N, P).reshape(B, N * P)
-    l_p = chamfer(final_pred.reshape(B, N * P, 3), final_true.reshape(B, N * P, 3), point_mask, point_mask).mean()
+    l_p = chamfer(final_pred, final_true, point_mask, point_mask).mean()
+
+    # every other term is a mean over the real parts: take them out of the padding once
+    pred, target, points = pred[mask], target[mask], points[mask]  # (M, T, 7), (M, T, 7), (M, P, 3)
+    n_parts = max(pred.shape[0], 1)
 
     # L_T: l2 norm (eps keeps the gradient finite at zero error)
-    dist = ((pred[..., 4:] - target[..., 4:]).square().sum(-1) + 1e-12).sqrt()  # (B, N, T)
-    l_t = (dist.mean(-1) * m).sum() / n_parts
+    dist = ((pred[..., 4:] - target[..., 4:]).square().sum(-1) + 1e-12).sqrt()  # (M, T)
+    l_t = dist.mean(-1).sum() / n_parts
 
     # L_R and L_RMSE: rotated-only points
-    rot_pred, rot_true = rotate(pred[..., :4], points), rotate(target[..., :4], points)  # (B, N, T, P, 3)
-    cd = chamfer(rot_pred.reshape(-1, P, 3), rot_true.reshape(-1, P, 3)).reshape(B, N, T)
-    l_r = (cd.mean(-1) * m).sum() / n_parts
-    l_rmse = ((rot_pred - rot_true).square().sum(-1).mean(dim=(-1, -2)) * m).sum() / n_parts
+    rot_pred, rot_true = rotate(pred[..., :4], points), rotate(target[..., :4], points)  # (M, T, P, 3)
+    l_r = chamfer(rot_pred, rot_true).mean(-1).sum() / n_parts
+    l_rmse = (rot_pred - rot_true).square().sum(-1).mean(dim=(-1, -2)).sum() / n_parts
 
     if T > 1:
-        l_st = ((pred[:, :, 1:, 4:] - pred[:, :, :-1, 4:]).square().sum(-1).mean(-1) * m).sum() / n_parts
-        l_sr = ((pred[:, :, 1:, :4] - pred[:, :, :-1, :4]).square().sum(-1).mean(-1) * m).sum() / n_parts
+        l_st = (pred[:, 1:, 4:] - pred[:, :-1, 4:]).square().sum(-1).mean(-1).sum() / n_parts
+        l_sr = (pred[:, 1:, :4] - pred[:, :-1, :4]).square().sum(-1).mean(-1).sum() / n_parts
     else:
         l_st = l_sr = pred.new_zeros(())
     return {"L_P": l_p, "L_T": l_t, "L_R": l_r, "L_ST": l_st, "L_SR": l_sr, "L_RMSE": l_rmse}
