@@ -80,19 +80,19 @@ def test_a_crashed_run_resumes_to_the_same_model(tmp_path, data, monkeypatch):
     v = Variant("tiny")
     ref = torch.load(fit("trajectory", v, MODEL, config(epochs=4), train, val, tmp_path / "ref"), weights_only=False)
     calls = {"n": 0}
-    real_collate = train_mod.collate
+    real_batch = train_mod.PaddedSplit.batch
 
     def crashing(*args, **kw):
         calls["n"] += 1
         if calls["n"] > 10:  # epochs 0 and 1 done (2 train + 2 batch-norm + 1 val batches each), then a crash
             raise KeyboardInterrupt
-        return real_collate(*args, **kw)
+        return real_batch(*args, **kw)
 
-    monkeypatch.setattr(train_mod, "collate", crashing)
+    monkeypatch.setattr(train_mod.PaddedSplit, "batch", crashing)
     with pytest.raises(KeyboardInterrupt):
         fit("trajectory", v, MODEL, config(epochs=4), train, val, tmp_path / "crash")
     assert torch.load(tmp_path / "crash" / "trajectory_last.pt", weights_only=False)["epoch"] == 1
-    monkeypatch.setattr(train_mod, "collate", real_collate)
+    monkeypatch.setattr(train_mod.PaddedSplit, "batch", real_batch)
     resumed = torch.load(fit("trajectory", v, MODEL, config(epochs=4), train, val, tmp_path / "crash"), weights_only=False)
     assert all(torch.allclose(ref["model_state"][k].float(), resumed["model_state"][k].float()) for k in ref["model_state"])
     assert np.array_equal(curve_total(tmp_path / "ref" / "trajectory_curve.parquet"),

@@ -5,7 +5,8 @@ AdamW, gradient clipping, optional step decay; deterministic given the seed
 ``last.pt`` after every epoch so a crashed run resumes where it stopped; the
 final checkpoint carries the configuration needed to rebuild the model.
 The trajectory model always sees the ground-truth order (Pi = identity, since
-samples are stored in step order).
+samples are stored in step order). Each split is padded once
+(``models/batches.py``); a batch is an index into it.
 
 Under torchrun the same loop runs data-parallel (``distributed.py``): each
 optimiser step's batch is dealt to the ranks, batch norm is synced, and only
@@ -33,6 +34,7 @@ from . import distributed
 from .distributed import SINGLE, Context
 from .io import schema
 from .models.config import ModelConfig, TrainConfig, Variant
+from .models.batches import PaddedSplit
 from .models.losses import LossWeights, match_targets, total_loss, trajectory_losses
 from .models.order import OrderModel
 from .models.trajectory import TrajectoryModel
@@ -52,6 +54,11 @@ def collate(samples: list[Sample], device: str | torch.device = "cpu") -> dict[s
     from .models import data
 
     return data.collate(samples, device)
+
+
+def padded(samples: list[Sample] | PaddedSplit, device) -> PaddedSplit:
+    """`samples` padded once (``models/batches.py``), so that no pass over them collates again."""
+    return samples if isinstance(samples, PaddedSplit) else PaddedSplit.of(samples, device)
 
 
 def resolve_device(name: str) -> torch.device:
@@ -149,7 +156,8 @@ def optimiser_step(net: torch.nn.Module, optimiser: torch.optim.Optimizer, step:
                    n_parts: list[int], make_batch: Callable, weights: LossWeights | None, grad_clip: float,
                    ctx: Context = SINGLE, accumulation: int = 1, label: str = "") -> dict[str, float]:
     """One optimiser step over the effective batch `chunk` (items with `n_parts`
-    parts each; ``make_batch(items)`` pads them into a batch on the device).
+    parts each; ``make_batch(items)`` gives their padded batch on the device: in `fit`
+    the items are rows of the split, padded once before the first epoch).
 
     The batch is split into this rank's micro-batches (``distributed.micro_batches``);
     each one's weighted loss is back-propagated (times W when dealt across ranks,
@@ -199,7 +207,7 @@ def _sum_over_ranks(values: dict[str, float], ctx: Context, device) -> dict[str,
 
 
 @torch.no_grad()
-def recalibrate_batch_norm(model: torch.nn.Module, samples: list[Sample], batch_size: int, device,
+def recalibrate_batch_norm(model: torch.nn.Module, samples: list[Sample] | PaddedSplit, batch_size: int, device,
                            ctx: Context = SINGLE) -> None:
     """Set PointNet's batch-norm statistics to their exact average over `samples`
     under the current weights ("precise BN"). The running averages kept during
@@ -216,9 +224,10 @@ def recalibrate_batch_norm(model: torch.nn.Module, samples: list[Sample], batch_
         m.momentum = None  # cumulative average over the batches below
     distributed.set_batch_norm_sync(model, False)  # each batch's own statistics
     model.points.train()
-    starts = list(range(0, len(samples), batch_size))
+    split = padded(samples, device)
+    starts = list(range(0, len(split), batch_size))
     for b in distributed.shard(len(starts), ctx):
-        batch = collate(samples[starts[b] : starts[b] + batch_size], device)
+        batch = split.batch(range(starts[b], min(starts[b] + batch_size, len(split))))
         model.points(batch["points"], batch["mask"])
     if ctx.active:
         for m in norms:
@@ -233,19 +242,21 @@ def recalibrate_batch_norm(model: torch.nn.Module, samples: list[Sample], batch_
     model.eval()
 
 
-def _mean_losses(model, step, samples, batch_size, device, ctx: Context = SINGLE) -> dict[str, float]:
+def _mean_losses(model, step, samples: list[Sample] | PaddedSplit, batch_size, device,
+                 ctx: Context = SINGLE) -> dict[str, float]:
     """Each loss term averaged over `samples` (eval mode); the batches are shared among the ranks."""
     model.eval()
+    split = padded(samples, device)
     sums: dict[str, float] = {}
-    starts = list(range(0, len(samples), batch_size))
+    starts = list(range(0, len(split), batch_size))
     with torch.no_grad():
         for b in distributed.shard(len(starts), ctx):
-            chunk = samples[starts[b] : starts[b] + batch_size]
-            for k, v in step(model, collate(chunk, device)).items():
-                sums[k] = sums.get(k, 0.0) + float(v.detach()) * len(chunk)
+            rows = range(starts[b], min(starts[b] + batch_size, len(split)))
+            for k, v in step(model, split.batch(rows)).items():
+                sums[k] = sums.get(k, 0.0) + float(v.detach()) * len(rows)
     if ctx.active and not sums:  # a rank with no batch still joins the sum
-        sums = {k: 0.0 for k in step(model, collate(samples[:1], device))}
-    return {k: v / len(samples) for k, v in _sum_over_ranks(sums, ctx, device).items()}
+        sums = {k: 0.0 for k in step(model, split.batch([0]))}
+    return {k: v / len(split) for k, v in _sum_over_ranks(sums, ctx, device).items()}
 
 
 def _resumable(spec: dict) -> dict:
@@ -306,6 +317,7 @@ def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainCon
     net = DistributedDataParallel(model, device_ids=[device] if device.type == "cuda" else None,
                                   broadcast_buffers=False) if ctx.active else model
 
+    train_split, val_split = padded(train, device), padded(val, device) if val else None
     bar = tqdm(range(start, epochs), desc=f"{variant.name} {kind}", unit="epoch", initial=start, total=epochs,
                disable=not ctx.is_main)
     for epoch in bar:
@@ -316,22 +328,22 @@ def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainCon
         order = torch.randperm(len(train), generator=torch.Generator().manual_seed(train_cfg.seed * 100_003 + epoch))
         sums: dict[str, float] = {}
         for i in range(0, len(train), train_cfg.batch_size):
-            chunk = [train[j] for j in order[i : i + train_cfg.batch_size]]
-            if len(chunk) == 1 and sum(s.n_parts for s in chunk) < 2:
+            chunk = order[i : i + train_cfg.batch_size].tolist()  # rows of the padded split
+            n_parts = train_split.n_parts[chunk].tolist()
+            if len(chunk) == 1 and sum(n_parts) < 2:
                 continue  # batch norm needs two parts
             try:
-                shares = optimiser_step(net, optimiser, step, chunk, [s.n_parts for s in chunk],
-                                        lambda items: collate(items, device), weights, train_cfg.grad_clip, ctx,
-                                        accumulation, label=f"{variant.name}/{kind} epoch {epoch}")
+                shares = optimiser_step(net, optimiser, step, chunk, n_parts, train_split.batch, weights,
+                                        train_cfg.grad_clip, ctx, accumulation, label=f"{variant.name}/{kind} epoch {epoch}")
             except FloatingPointError as exc:
                 kept = f"{last_path} keeps epoch {epoch - 1}" if epoch > 0 else "no epoch finished, nothing was saved"
                 raise FloatingPointError(f"training stopped: {exc}; {kept}") from exc
             for k, v in shares.items():
                 sums[k] = sums.get(k, 0.0) + v * len(chunk)
         losses = {k: v / len(train) for k, v in _sum_over_ranks(sums, ctx, device).items()}
-        recalibrate_batch_norm(model, train, train_cfg.batch_size, device, ctx)
+        recalibrate_batch_norm(model, train_split, train_cfg.batch_size, device, ctx)
         if val:
-            val_losses = _mean_losses(model, step, val, train_cfg.batch_size, device, ctx)
+            val_losses = _mean_losses(model, step, val_split, train_cfg.batch_size, device, ctx)
             losses.update({f"val_{k}": v for k, v in val_losses.items()})
         rows += [{"variant": variant.name, "model": kind, "epoch": epoch, "component": k, "value": v} for k, v in losses.items()]
         bar.set_postfix(loss=f"{losses['total']:.4f}", val=f"{losses.get('val_total', math.nan):.4f}")
