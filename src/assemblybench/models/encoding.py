@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 
@@ -19,6 +20,36 @@ def sinusoidal_encoding(n: int, dim: int) -> torch.Tensor:
     pe[:, 0::2] = torch.sin(pos * div)
     pe[:, 1::2] = torch.cos(pos * div)[:, : dim // 2]
     return pe
+
+
+class _ShownTokens(torch.autograd.Function):
+    """x W^T + b for the tokens of the shown diagrams, read from the batch a block of steps at a
+    time: the widened (float32) copy of every token, which the backward pass would otherwise keep,
+    is never made (the tokens are the largest tensor of a batch; copying them took longer than the
+    matmul). The backward pass reads the blocks again for the weight gradient; the tokens are
+    data, so they get none."""
+
+    BLOCK = 8  # steps per block: 8 x 49 tokens x 1280 channels x 4 bytes stays in the caches
+
+    @staticmethod
+    def forward(ctx, image, rows, weight, bias):
+        """image (S, K, C) any float dtype, rows (M,) long, weight (D, C), bias (D,) -> (M, K, D)."""
+        out = weight.new_empty(rows.numel(), image.shape[1], weight.shape[0])
+        for start in range(0, rows.numel(), _ShownTokens.BLOCK):
+            block = slice(start, start + _ShownTokens.BLOCK)
+            torch.matmul(image.index_select(0, rows[block]).to(weight.dtype), weight.t(), out=out[block])
+        ctx.save_for_backward(image, rows, weight)
+        return out.add_(bias)
+
+    @staticmethod
+    def backward(ctx, grad):
+        image, rows, weight = ctx.saved_tensors
+        grad_weight = torch.zeros_like(weight)
+        for start in range(0, rows.numel(), _ShownTokens.BLOCK):
+            block = slice(start, start + _ShownTokens.BLOCK)
+            x = image.index_select(0, rows[block]).to(weight.dtype).flatten(0, 1)
+            grad_weight.addmm_(grad[block].flatten(0, 1).t(), x)
+        return None, None, grad_weight, grad.sum(dim=(0, 1))
 
 
 class InstructionEncoder(nn.Module):
@@ -44,14 +75,24 @@ class InstructionEncoder(nn.Module):
         self.fuse = nn.Linear(2 * dim, dim) if (use_image and use_text) else None
 
     def forward(self, image: torch.Tensor, text: torch.Tensor, visible: torch.Tensor) -> torch.Tensor:
-        """image (B, N, K, C), text (B, N, E), visible (B, N) bool -> (B, N, K, D)."""
-        K = image.shape[2]
-        parts = []
-        if self.use_image:
-            B, N = visible.shape
-            img = self.mask_token.expand(B, N, K, -1).clone()
-            img[visible] = self.image_proj(image[visible].float())  # project only the shown diagrams
-            parts.append(img)
-        if self.use_text:
-            parts.append(self.text_proj(text.float())[:, :, None].expand(-1, -1, K, -1))
-        return self.fuse(torch.cat(parts, dim=-1)) if self.fuse is not None else parts[0]
+        """image (B, N, K, C), text (B, N, E), visible (B, N) bool -> (B, N, K, D).
+
+        With both modalities the fusion is evaluated as W_img' x_img + (W_txt' W_txt x_txt + b),
+        W = [W_img' W_txt']: the two image matmuls folded into one (D x C) and the text term
+        computed once per step instead of once per token; the same function as W [.; .] + b.
+        """
+        B, N, K = image.shape[:3]
+        if self.fuse is None and not self.use_image:
+            return self.text_proj(text.float())[:, :, None].expand(-1, -1, K, -1)
+        if self.fuse is None:
+            weight, bias, hidden = self.image_proj.weight, self.image_proj.bias, self.mask_token
+        else:
+            D = self.mask_token.shape[0]
+            fuse_img, fuse_txt = self.fuse.weight[:, :D], self.fuse.weight[:, D:]
+            weight, bias, hidden = fuse_img @ self.image_proj.weight, fuse_img @ self.image_proj.bias, fuse_img @ self.mask_token
+        img = hidden.expand(B, N, K, -1).clone()
+        shown = visible.flatten().nonzero().squeeze(1)  # project only the shown diagrams
+        img.view(B * N, K, -1)[shown] = _ShownTokens.apply(image.reshape(B * N, K, -1), shown, weight, bias)
+        if self.fuse is None:
+            return img
+        return img + F.linear(self.text_proj(text.float()), fuse_txt, self.fuse.bias)[:, :, None]
