@@ -5,8 +5,10 @@ Builds AssemblyDyno's trajectory model from a config's ``model:`` section
 (``train.optimiser_step``: forward, losses with part matching, backward,
 clipping, AdamW) on random batches of the real shapes: B assemblies of 2..N
 parts, P points per part, K image tokens of C channels, text of E, T poses.
-The padded batches are made on the device, so host-side collation is not
-timed. Under torchrun every rank takes its share of each batch (NCCL on CUDA)
+Each step's assemblies are padded as the training's split is
+(``models/batches.py``: made once, image tokens in float16 like the cached
+features), on the device and before the clock starts; a timed step takes its
+batch by index, as ``train.fit`` does. Under torchrun every rank takes its share of each batch (NCCL on CUDA)
 and rank 0 prints the figures; one JSON line per run. ``--inference N`` also
 times N forward passes in eval mode, one assembly each (all T poses of every
 part at once, as the predict stage runs them).
@@ -32,6 +34,7 @@ from torch.nn.parallel import DistributedDataParallel
 
 from . import distributed
 from .config import load_config
+from .models.batches import PaddedSplit
 from .models.config import ModelConfig, TrainConfig, Variant
 from .models.trajectory import TrajectoryModel
 from .train import optimiser_step, seed_everything, trajectory_step
@@ -46,7 +49,8 @@ class Item:
 
 
 def make_batch(items: list[Item], shape: dict, device) -> dict[str, torch.Tensor]:
-    """A padded batch (as ``models.data.collate`` makes it) of random tensors, made on the device."""
+    """A padded batch (as ``models.data.collate`` makes it, image tokens in float16) of random tensors,
+    made on the device."""
     B, N = len(items), max(i.n_parts for i in items)
     g = torch.Generator(device=device).manual_seed(items[0].seed)
     P, T, K, C, E = shape["P"], shape["T"], shape["K"], shape["C"], shape["E"]
@@ -59,7 +63,7 @@ def make_batch(items: list[Item], shape: dict, device) -> dict[str, torch.Tensor
         "points": torch.randn(B, N, P, 3, device=device, generator=g) * 0.2,
         "trajectories": trajectories,
         "groups": torch.arange(N, device=device).repeat(B, 1) // 2,  # pairs of identical parts: matching runs
-        "image": torch.randn(B, N, K, C, device=device, generator=g),
+        "image": torch.randn(B, N, K, C, device=device, generator=g).half(),
         "text": torch.randn(B, N, E, device=device, generator=g),
         "visible": mask.clone(),
         "mask": mask,
@@ -92,19 +96,22 @@ def run(args) -> dict:
         batches = [[Item(int(n), s * 1000 + i) for i, n in enumerate(rng.integers(2, args.max_parts + 1, args.batch))]
                    for s in range(args.warmup + args.steps)]
 
-        def one(chunk):
-            optimiser_step(net, optimiser, step, chunk, [i.n_parts for i in chunk], lambda items: make_batch(items, shape, device),
+        splits = [PaddedSplit(make_batch(chunk, shape, device), torch.tensor([i.n_parts for i in chunk]))
+                  for chunk in batches]  # before the clock, like the training's padded split
+
+        def one(split):
+            optimiser_step(net, optimiser, step, list(range(len(split))), split.n_parts.tolist(), split.batch,
                            variant.weights, train_cfg.grad_clip, ctx, args.accumulation)
 
-        for chunk in batches[: args.warmup]:
-            one(chunk)
+        for split in splits[: args.warmup]:
+            one(split)
         if device.type == "cuda":
             torch.cuda.synchronize()
             torch.cuda.reset_peak_memory_stats()
         distributed.barrier(ctx)
         start = time.perf_counter()
-        for chunk in batches[args.warmup :]:
-            one(chunk)
+        for split in splits[args.warmup :]:
+            one(split)
         if device.type == "cuda":
             torch.cuda.synchronize()
         distributed.barrier(ctx)
@@ -128,7 +135,8 @@ def run(args) -> dict:
 def time_inference(model: TrajectoryModel, items: list[Item], shape: dict, device) -> dict:
     """Eval-mode forward passes, one assembly per pass (GT order), after one untimed warm-up pass."""
     model.eval()
-    batches = [make_batch([item], shape, device) for item in items]  # made before the clock starts
+    # made before the clock starts, image tokens in float32 as the predict stage collates them
+    batches = [{**batch, "image": batch["image"].float()} for batch in (make_batch([item], shape, device) for item in items)]
     orders = [torch.arange(item.n_parts, device=device)[None] for item in items]
     model(batches[0], orders[0])
     if device.type == "cuda":
