@@ -96,7 +96,7 @@ def real_dataset(tmp_path_factory, real_assemblies):
 
 from assemblybench.manuals.build import build_manuals, read_segmentation  # noqa: E402
 from assemblybench.manuals.config import ManualsConfig  # noqa: E402
-from assemblybench.stages import manuals as stage  # noqa: E402
+from assemblybench.cli import main  # noqa: E402
 
 
 def bad_input_assembly() -> dict:
@@ -145,7 +145,9 @@ def test_assembly_without_any_drawable_part_still_builds(tmp_path):
 def test_real_assemblies_end_to_end_and_resume(real_dataset, tmp_path):
     out = tmp_path / "manuals"
     config = json.dumps({"seed": 0, "manuals": {"sizes": [224, 512], "table_size": 224}})
-    assert stage.main(["manuals", "--dataset", str(real_dataset), "--out", str(out), "--config", config, "--log", str(tmp_path / "log.txt"), "--no-progress"]) == 0
+    log = tmp_path / "log.txt"
+    assert main(["manuals", "--dataset", str(real_dataset), "--out", str(out), "--config", config, "--log", str(log), "--no-progress"]) == 0
+    assert "assemblies" in log.read_text()  # the stage's summary line
     steps = schema.read_table(out / "steps.parquet", schema.STEPS)
     names = schema.read_table(out / "part_names.parquet", schema.PART_NAMES)
     ranking = schema.read_table(out / "camera_ranking.parquet", schema.CAMERA_RANKING)

@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
-import argparse
 import re
 
 import pandas as pd
 import pytest
 from test_report_fixtures import full_metrics, write_results
 
+from assemblybench.cli import main
 from assemblybench.report import figures
-from assemblybench.report.build import FIGURES, TABLES
-from assemblybench.stages import report as stage
+from assemblybench.report.names import FIGURES, TABLES
 
 
 @pytest.fixture(scope="module")
@@ -20,10 +19,7 @@ def results(tmp_path_factory):
 
 
 def _run(argv):
-    parser = argparse.ArgumentParser()
-    stage.register(parser.add_subparsers(dest="command"))
-    args = parser.parse_args(["report", *argv])
-    return args.func(args)
+    return main(["report", *argv])
 
 
 def _assert_written(paths):
@@ -117,6 +113,11 @@ def test_report_rules_build_the_page_with_snakemake(tmp_path):
             shutil.copy(results / "variants" / "assemblydyno" / "trajectory_curve.parquet", curve)
     shutil.copy(results / "metrics" / "text_effect" / "assemblydyno_vs_wo_text_gt_order.parquet",
                 results / "metrics" / "text_effect" / "assemblydyno_vs_wo_text_standard.parquet")
+    # the experiments' tables where the workflow names them (their rules are not included here)
+    for name, path in {"friction": "tables/friction.parquet", "postprocess": "tables/postprocess.parquet",
+                       "classical": "classical/success.parquet"}.items():
+        (results / path).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(results / "extra" / f"{name}.parquet", results / path)
     # the order models' curves and the qualitative variant's rollouts, which the figures read
     from assemblybench.io import schema
     from assemblybench.models.config import load_variant

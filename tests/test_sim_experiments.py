@@ -205,10 +205,12 @@ def test_bench_scene_of_the_dataset_is_its_insertion_step(peg_dataset):
 
 
 def test_bench_render_writes_a_rate_per_size(tmp_path):
-    from assemblybench.stages.bench import run_render
+    from assemblybench.cli import main
 
-    out = tmp_path / "render.md"
-    run_render(argparse.Namespace(config=json.dumps({"bench": {"render_sizes": [64, 96], "render_diagrams": 2}}), out=str(out)))
+    out, log = tmp_path / "render.md", tmp_path / "render.log"
+    config = json.dumps({"bench": {"render_sizes": [64, 96], "render_diagrams": 2}})
+    assert main(["bench-render", "--config", config, "--out", str(out), "--log", str(log)]) == 0
+    assert "diagrams per second" in log.read_text()
     table = pd.read_csv(tmp_path / "render.csv")
     rates = dict(zip(table.metric, table.value))
     assert float(rates["diagrams per second, 64 px"]) > 0 and float(rates["diagrams per second, 96 px"]) > 0

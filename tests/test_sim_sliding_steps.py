@@ -30,7 +30,7 @@ SLIDING_STEPS = [("brackets_on_rail", "brackets_on_rail_00037", 784068100, 4), (
 
 def step_task(family: str, assembly_id: str, seed: int, step: int, out_dir: Path) -> RolloutTask:
     """Generate and plan one assembly, and return its true step `step` with the earlier parts fixed."""
-    cfg = dataclass_from(DatasetConfig, {k: v for k, v in CONFIG["dataset"].items() if k != "generator"})
+    cfg = dataclass_from(DatasetConfig, CONFIG["dataset"])
     rows = build_one(Source(assembly_id, seed, family), cfg, PlannerConfig.from_dict(CONFIG["planner"]),
                      TrajectoryConfig.from_dict(CONFIG["trajectory"]), out_dir)
     assert "assembly" in rows, rows["rejects"]

@@ -16,7 +16,7 @@ rule bench_dataset:
     threads: 2
     shell:
         "assemblybench bench-dataset --config {params.config:q} --n {params.n} --workers {threads} "
-        "--out {output.table} 2>&1 | tee {log}"
+        "--out {output.table} --log {log}"
 
 
 rule bench_render:
@@ -31,7 +31,7 @@ rule bench_render:
         config=stage_config("bench"),
         code=stage_digest("bench-render"),
     shell:
-        "assemblybench bench-render --config {params.config:q} --out {output.table} 2> {log}"
+        "assemblybench bench-render --config {params.config:q} --out {output.table} --log {log}"
 
 
 rule bench_rollouts:
@@ -49,7 +49,7 @@ rule bench_rollouts:
         code=stage_digest("bench-rollouts"),
         dataset=DATASET,
     shell:
-        "assemblybench bench-rollouts --dataset {params.dataset} --config {params.config:q} --out {output.table} 2> {log}"
+        "assemblybench bench-rollouts --dataset {params.dataset} --config {params.config:q} --out {output.table} --log {log}"
 
 
 rule bench_training:
@@ -65,7 +65,7 @@ rule bench_training:
         code=stage_digest("bench-training"),
     threads: 2
     shell:
-        "assemblybench bench-training --config {params.config:q} --threads {threads} --out {output.table} 2> {log}"
+        "assemblybench bench-training --config {params.config:q} --threads {threads} --out {output.table} --log {log}"
 
 
 rule bench:

@@ -1,8 +1,6 @@
 # Classical motion planning (OMPL RRT, RRT-Connect) from AssemblyDyno's predicted
 # final poses, beside our planner's times (the appendix table of classical planners).
-# Included before rules/report.smk, which reads REPORT_EXTRA_INPUTS.
-
-REPORT_EXTRA_INPUTS = {**globals().get("REPORT_EXTRA_INPUTS", {}), "classical": f"{RESULTS}/classical/success.parquet"}
+# Its table is one of REPORT_EXTRA_INPUTS (rules/common.smk).
 
 
 rule classical_planning:
@@ -10,7 +8,7 @@ rule classical_planning:
         DATASET_TABLES,
         predictions=f"{RESULTS}/variants/assemblydyno/predictions.parquet",
     output:
-        success=f"{RESULTS}/classical/success.parquet",
+        success=CLASSICAL_TABLE,
         steps=f"{RESULTS}/classical/steps.parquet",
     log:
         f"{LOGS}/classical_planning.log",

@@ -39,6 +39,18 @@ wildcard_constraints:
     setting="standard|gt_order",
 
 
+# Tables of the experiments outside the variant table, which the report reads
+# (name -> path); a name left out is reported as "not run". Listed here, where
+# every rule file sees them, so the order the rule files are included in does
+# not matter.
+FRICTION_TABLE = f"{RESULTS}/tables/friction.parquet"
+POSTPROCESS_TABLE = f"{RESULTS}/tables/postprocess.parquet"
+CLASSICAL_TABLE = f"{RESULTS}/classical/success.parquet"
+REPORT_EXTRA_INPUTS = {"friction": FRICTION_TABLE, "classical": CLASSICAL_TABLE}
+if config["sim_experiments"]["postprocess_variant"] in VARIANT_NAMES:
+    REPORT_EXTRA_INPUTS["postprocess"] = POSTPROCESS_TABLE
+
+
 def variant_row(name, *, training_only=True):
     """A variant's row as JSON: a rule's param, so editing one row reruns only its jobs."""
     row = VARIANTS[name].to_dict()

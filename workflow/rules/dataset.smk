@@ -11,7 +11,7 @@ rule dataset_build:
         out=DATASET,
     threads: config["dataset"]["workers"]
     shell:
-        "assemblybench dataset --config {params.config:q} --workers {threads} --out {params.out} 2>&1 | tee {log}"
+        "assemblybench dataset --config {params.config:q} --workers {threads} --out {params.out} --log {log}"
 
 
 rule dataset_stats:
@@ -31,4 +31,4 @@ rule dataset_stats:
         dataset=DATASET,
     shell:
         "assemblybench dataset-stats --dataset {params.dataset} --table {output.table} --csv {output.csv} "
-        "--figure {output.figure} 2>&1 | tee {log}"
+        "--figure {output.figure} --log {log}"

@@ -1,18 +1,14 @@
 # Result tables (Markdown, CSV, LaTeX), figures (PNG, PDF) and the HTML report.
-#
-# Inputs of experiments outside the variant table -- the friction ablation, the
-# physics post-processing and classical planning, each a small Parquet -- go in
-# REPORT_EXTRA_INPUTS (name -> path) where the rules that make them are
-# included; a name left out is reported as "not run". Names: friction,
-# postprocess, classical, rollouts (ROLLOUTS of the qualitative variant).
+# The inputs of experiments outside the variant table are REPORT_EXTRA_INPUTS
+# (rules/common.smk).
 
 
-from assemblybench.report.build import FIGURES as REPORT_FIGURES
-from assemblybench.report.build import TABLES as REPORT_TABLES
+# the light list of names, not report.build (matplotlib, trimesh)
+from assemblybench.report.names import FIGURES as REPORT_FIGURES
+from assemblybench.report.names import TABLES as REPORT_TABLES
 
 REPORT_VARIANTS = VARIANT_NAMES
 REPORT_SETTINGS = SETTINGS
-REPORT_EXTRA_INPUTS = globals().get("REPORT_EXTRA_INPUTS", {})
 REPORT_QUALITATIVE = config.get("report", {}).get("qualitative_variant", "assemblydyno")
 REPORT_TEXT_PAIR = ("assemblydyno", "wo_text")
 REPORT_TABLE_FILES = [f"{RESULTS}/tables/{t}.{ext}" for t in REPORT_TABLES for ext in ("md", "csv", "tex")]
@@ -36,7 +32,7 @@ def report_figure_inputs(wildcards=None):
     inputs = report_metrics_inputs()
     inputs["training_curves"] = [f"{RESULTS}/variants/{v}/trajectory_curve.parquet" for v in REPORT_VARIANTS
                                  if v in LEARNED_VARIANTS] + [
-        f"{RESULTS}/order/{key}/order_curve.parquet" for key in globals().get("VARIANT_OF_ORDER", {})
+        f"{RESULTS}/order/{key}/order_curve.parquet" for key in VARIANT_OF_ORDER
     ]
     inputs["dataset"] = DATASET_TABLES
     inputs["manual_steps"] = f"{RESULTS}/manuals/steps.parquet"
@@ -62,7 +58,7 @@ def report_flags(input) -> str:
 
 rule report_tables:
     input:
-        unpack(lambda wildcards: {**report_metrics_inputs(), **{k: v for k, v in REPORT_EXTRA_INPUTS.items() if k != "rollouts"}}),
+        unpack(lambda wildcards: {**report_metrics_inputs(), **REPORT_EXTRA_INPUTS}),
         variants=VARIANTS_FILE,
     output:
         REPORT_TABLE_FILES,
@@ -77,7 +73,7 @@ rule report_tables:
         results=RESULTS,
     shell:
         "assemblybench report --results {params.results} --only tables --variants {input.variants} {params.flags} "
-        "--config {params.config:q} 2> {log}"
+        "--config {params.config:q} --log {log}"
 
 
 rule report_figures:
@@ -97,7 +93,7 @@ rule report_figures:
         results=RESULTS,
     shell:
         "assemblybench report --results {params.results} --only figures --variants {input.variants} {params.flags} "
-        "--config {params.config:q} 2> {log}"
+        "--config {params.config:q} --log {log}"
 
 
 rule report_page:
@@ -119,4 +115,4 @@ rule report_page:
         results=RESULTS,
     shell:
         "assemblybench report --results {params.results} --only page --variants {input.variants} --page {output} "
-        "--config {params.config:q} 2> {log}"
+        "--config {params.config:q} --log {log}"

@@ -1,8 +1,8 @@
 # The simulator experiments of the appendix: the friction ablation (true
 # trajectories replayed with and without friction, from true and from offset
 # starts, all at sim_experiments.friction_thickness) and the physics
-# post-processing of predicted final poses. Included
-# before rules/report.smk, which reads REPORT_EXTRA_INPUTS.
+# post-processing of predicted final poses. Their tables are REPORT_EXTRA_INPUTS
+# (rules/common.smk).
 
 POSTPROCESS_VARIANT = config["sim_experiments"]["postprocess_variant"]
 POSTPROCESS_SETTING = config["sim_experiments"]["postprocess_setting"]
@@ -12,10 +12,6 @@ FRICTION_ARMS = {  # arm -> rollouts of the true trajectories
     "no_friction_offset": f"{RESULTS}/simulation/ground_truth_no_friction_offset.parquet",
     "friction_offset": f"{RESULTS}/simulation/ground_truth_friction_offset.parquet",
 }
-
-REPORT_EXTRA_INPUTS = {**globals().get("REPORT_EXTRA_INPUTS", {}), "friction": f"{RESULTS}/tables/friction.parquet"}
-if POSTPROCESS_VARIANT in VARIANT_NAMES:  # otherwise the report says "not run"
-    REPORT_EXTRA_INPUTS["postprocess"] = f"{RESULTS}/tables/postprocess.parquet"
 
 
 def _arm_flags(arm):
@@ -51,7 +47,7 @@ rule friction_ablation:
         DATASET_TABLES,
         **FRICTION_ARMS,
     output:
-        f"{RESULTS}/tables/friction.parquet",
+        FRICTION_TABLE,
     log:
         f"{LOGS}/friction_ablation.log",
     benchmark:
@@ -71,7 +67,7 @@ rule physics_postprocess:
         DATASET_TABLES,
         predictions=f"{RESULTS}/variants/{POSTPROCESS_VARIANT}/predictions.parquet",
     output:
-        table=f"{RESULTS}/tables/postprocess.parquet",
+        table=POSTPROCESS_TABLE,
         poses=f"{RESULTS}/simulation/postprocessed_{POSTPROCESS_VARIANT}_{POSTPROCESS_SETTING}.parquet",
     log:
         f"{LOGS}/physics_postprocess.log",

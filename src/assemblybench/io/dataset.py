@@ -20,7 +20,6 @@ import numpy as np
 import pandas as pd
 import trimesh
 
-from ..geometry.transforms import pose_to_matrix
 from . import schema
 
 
@@ -47,16 +46,6 @@ class AssemblyRecord:
     def final_poses(self) -> np.ndarray:
         """(N, 7) assembled poses."""
         return self.trajectories[:, -1]
-
-    def world_meshes(self, poses: np.ndarray | None = None) -> list[trimesh.Trimesh]:
-        """Meshes moved to `poses` ((N, 7); default: assembled)."""
-        poses = self.final_poses() if poses is None else poses
-        out = []
-        for mesh, pose in zip(self.meshes, poses):
-            m = mesh.copy()
-            m.apply_transform(pose_to_matrix(pose))
-            out.append(m)
-        return out
 
 
 class Dataset:

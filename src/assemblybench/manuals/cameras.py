@@ -108,10 +108,6 @@ class Framing:
         """World length of one pixel at a square image of `size_px`."""
         return 2 * self.half / size_px
 
-    def depth_from_buffer(self, buffer: np.ndarray) -> np.ndarray:
-        """Depth-buffer values in [0, 1] -> depth along forward, world units."""
-        return self.near + np.asarray(buffer, float) * (self.far - self.near)
-
 
 def frame_camera(camera: Camera, points: np.ndarray, margin: float = 0.06) -> Framing:
     """Frame `points` (the assembled object's vertices) centred, square, with `margin`

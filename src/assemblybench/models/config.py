@@ -5,10 +5,12 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pandas as pd
 
-from .losses import LossWeights
+if TYPE_CHECKING:  # .losses imports torch; the workflow reads variants without it
+    from .losses import LossWeights
 
 VARIANT_COLUMNS = {
     "name": str, "model": str, "use_text": bool, "use_image": bool, "predict_trajectory": bool,
@@ -99,6 +101,8 @@ class Variant:
 
     @property
     def weights(self) -> LossWeights:
+        from .losses import LossWeights
+
         return LossWeights(**{f.name: getattr(self, f.name) for f in fields(LossWeights)})
 
     @property

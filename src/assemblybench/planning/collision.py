@@ -198,21 +198,6 @@ def _apply(D: np.ndarray, points: np.ndarray) -> np.ndarray:
     return np.matmul(points[None], np.swapaxes(D[:, :3, :3], 1, 2)) + D[:, None, :3, 3]
 
 
-def _apply_rows(D: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Same as `_apply` as one matrix product, laid out (S, 3, n) for fast per-axis tests."""
-    S = len(D)
-    x = (D[:, :3, :3].reshape(3 * S, 3) @ points.T).reshape(S, 3, len(points))
-    return x + D[:, :3, 3, None]
-
-
-def _rows_in_box(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """(S, 3, n) points -> (S, n) inside the box [lo, hi]."""
-    m = (x[:, 0] >= lo[0]) & (x[:, 0] <= hi[0])
-    m &= (x[:, 1] >= lo[1]) & (x[:, 1] <= hi[1])
-    m &= (x[:, 2] >= lo[2]) & (x[:, 2] <= hi[2])
-    return m
-
-
 def _penetrating(src: PartGeometry, dst: PartGeometry, T: np.ndarray, tol: float, reach: float) -> np.ndarray:
     """(k,) bool: some sample of `src`, mapped by T[k] into `dst`'s frame, lies deeper than tol in `dst`.
 

@@ -2,8 +2,8 @@
 
 ``ReportInputs`` names every input file; a file that is absent means that
 experiment was not run, and its tables say so. ``write_result_tables`` and
-``write_figures`` write fixed file names (``TABLES``, ``FIGURES``) so the
-workflow can list them; ``write_report_page`` reads those files back.
+``write_figures`` write fixed file names (``names.TABLES``, ``names.FIGURES``)
+so the workflow can list them; ``write_report_page`` reads those files back.
 """
 
 from __future__ import annotations
@@ -20,50 +20,12 @@ from ..io.dataset import Dataset
 from . import figures
 from . import paper_numbers as paper
 from . import result_tables as rt
+from .names import EXTRA_FIGURES, EXTRA_TABLES, FIGURES, TABLES
 from .page import Section, report_page, write_page
 from .results import load_metrics
 from .tables import write_tables
 
 log = logging.getLogger(__name__)
-
-# file stem -> (title, caption)
-TABLES = {
-    "main": ("Part assembly results (Table 2)", "Test split. Each cell: ours (paper). Chamfer x 1e-3, PA / SR in %. "
-             "KD: Kendall's tau-b counting swaps of identical parts as correct (ours, beside the paper's KD); "
-             "KD plain: the plain tau over each part's predicted vs true step (Manual-PA's), no paper number. "
-             "ACD / FCD: quartiles over all parts, a rollout that blew up or is missing counted as failed (inf); "
-             "'executed': the same quartiles with a blown-up rollout scored on the poses it executed (often near its "
-             "start, so lower). 'inf': the quartile falls among failed rollouts. "
-             "Sanity rows: model-free baselines (origin_identity: every part at the centre, unrotated; mean_pose: "
-             "the mean training final pose of its family and kind), heuristic trajectory; "
-             "\u2020: a learned model whose static PA does not beat the better of them (column Note). "
-             "'not run': the variant was not trained or evaluated; 'n/a': the run produced no such number."),
-    "per_category": ("Per trajectory category", "Simulation protocol: median ACD, median FCD (failed rollouts as inf) and "
-                     "simulated PA, AssemblyDyno vs ManualPA and the sanity baselines; ours (paper)."),
-    "loss_ablation": ("Loss ablations and sensitivity (GT part order)", "ours (paper); mACD / mFCD are the median ACD / FCD, "
-                      "failed rollouts as inf; the sanity baselines below."),
-    "masked_diagrams": ("Masked step diagrams (GT part order)", "Up to 2 step diagrams masked, text kept; ours (paper). "
-                        "The sanity baselines read no diagram."),
-    "classical_planning": ("Classical motion planning", "Share of tasks with any plan returned within the time limit, "
-                           "from AssemblyDyno's predicted final poses; ours (paper), %."),
-    "simulator_sanity": ("Simulator sanity checks", "Ground-truth trajectories replayed in the simulator, the friction "
-                         "ablation, and physics post-processing of predicted final poses."),
-    "simulator_settings": ("Simulator settings", "The simulator's most important parameters; ours beside the paper's."),
-}
-FIGURES = {
-    "steps_pa_sr": ("PA and SR vs number of steps", "Final-pose protocol dashed, simulation solid; AssemblyDyno red, "
-                    "ManualPA blue; bands: 95 % confidence intervals."),
-    "translation_error": ("Translation error along the trajectory", "Median translation error of AssemblyDyno's predicted "
-                          "(orange) and simulated (green) trajectories; bands: 25th-75th percentiles over all parts."),
-    "text_effect": ("Effect of text instructions", "Median per-part chamfer gain of AssemblyDyno over its no-text variant, "
-                    "vs the no-text chamfer (log bins); the dotted line is the PA threshold."),
-    "qualitative": ("Qualitative results", "Manual step diagrams above the trajectory of each step at time steps 1, 6, 12."),
-    "friction": ("Friction ablation", "Ground-truth replays with Newton's default friction instead of mu = kf = 0."),
-    "training_curves": ("Training curves", "Loss terms per epoch; validation terms dashed."),
-}
-# written by the dataset stage; shown when present
-EXTRA_TABLES = {"dataset_stats": ("Dataset statistics", "Ours beside the paper's.")}
-EXTRA_FIGURES = {"dataset_stats": ("Dataset statistics", "Parts per assembly, trajectory categories, planner time, families.")}
 
 
 @dataclass

@@ -24,7 +24,6 @@ from .results import bin_labels, by_frame, by_step_bin, display_scale  # noqa: E
 
 COLOURS = {paper.OURS: "#d62728", paper.BASELINE: "#1f77b4"}
 PREDICTED, SIMULATED = "#ff7f0e", "#2ca02c"
-QUALITATIVE_FRAMES = (0, 5, 11)  # time steps 1, 6 and 12 of a T = 12 trajectory
 
 
 def save(fig: plt.Figure, path: str | Path) -> list[Path]:
@@ -170,12 +169,19 @@ def _equal_axes(ax, points: np.ndarray) -> None:
     ax.set_zlim(centre[2] - half, centre[2] + half)
 
 
+def qualitative_frames(T: int) -> tuple[int, ...]:
+    """The first, middle and last of T time steps (0, 5, 11 at T = 12)."""
+    return tuple(dict.fromkeys((0, (T - 1) // 2, T - 1)))
+
+
 def plot_qualitative(dataset, poses: pd.DataFrame, steps: pd.DataFrame, manuals_dir: str | Path, assembly_ids: list[str],
-                     path: str | Path, max_steps: int = 6, frames=QUALITATIVE_FRAMES, max_points: int = 400) -> list[Path]:
+                     path: str | Path, max_steps: int = 6, frames: tuple[int, ...] | None = None,
+                     max_points: int = 400) -> list[Path]:
     """Manual step diagrams above the predicted (or executed) trajectory of each step.
 
     Per step: earlier parts at their final poses (grey), the step's part at
-    time steps 1, 6 and 12 as increasingly opaque point clouds. `dataset` is
+    `frames` (default: the first, middle and last of the dataset's T time
+    steps) as increasingly opaque point clouds. `dataset` is
     an ``io.dataset.Dataset``; `poses` PREDICTIONS or ROLLOUTS rows of one
     variant and setting; `steps` the manuals' STEPS table (diagram_path
     relative to `manuals_dir`). Parts are shown in the true assembly order.
@@ -192,6 +198,7 @@ def plot_qualitative(dataset, poses: pd.DataFrame, steps: pd.DataFrame, manuals_
     rng = np.random.default_rng(0)
     for a, aid in enumerate(ids):
         record = dataset.load(aid)
+        shown_frames = frames if frames is not None else qualitative_frames(record.trajectories.shape[1])
         pose_by_part = _trajectory_poses(poses[poses.assembly_id == aid], record.part_ids)
         asm_steps = steps[steps.assembly_id == aid].set_index("step")
         clouds = []
@@ -221,16 +228,18 @@ def plot_qualitative(dataset, poses: pd.DataFrame, steps: pd.DataFrame, manuals_
                 ax3.text2D(0.5, 0.5, "no prediction", ha="center", transform=ax3.transAxes, fontsize=7, color="#a00")
                 shown.append(world[j])
             else:
-                for i, k in enumerate(frames):
+                for i, k in enumerate(shown_frames):
                     k = min(k, len(pj) - 1)
                     pts = apply_pose(pj[k], clouds[j])
-                    ax3.scatter(*pts.T, s=0.8, color=COLOURS[paper.OURS], alpha=0.2 + 0.8 * i / max(len(frames) - 1, 1), depthshade=False)
+                    alpha = 0.2 + 0.8 * i / max(len(shown_frames) - 1, 1)
+                    ax3.scatter(*pts.T, s=0.8, color=COLOURS[paper.OURS], alpha=alpha, depthshade=False)
                     shown.append(pts)
             _equal_axes(ax3, np.concatenate(shown + world))
             ax3.set_axis_off()
             ax3.set_box_aspect((1, 1, 1), zoom=1.35)  # 3-D axes leave a wide margin by default
             ax3.set_title(f"{record.categories[j]}", fontsize=7)
-    fig.suptitle(f"Predicted trajectories at time steps {', '.join(str(k + 1) for k in frames)} (light to dark)", y=1.0)
+    # every assembly of a dataset has the same T, so the last one's frames name them all
+    fig.suptitle(f"Predicted trajectories at time steps {', '.join(str(k + 1) for k in shown_frames)} (light to dark)", y=1.0)
     fig.tight_layout()
     return save(fig, path)
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 
 from ..config import dataclass_from, load_config
+from ..logs import log_to
 
 log = logging.getLogger(__name__)
 
@@ -15,6 +16,7 @@ def register(subparsers) -> None:
     p.add_argument("--n", type=int, default=10, help="fresh assemblies to build")
     p.add_argument("--workers", type=int, default=2, help="processes for the parallel measurement")
     p.add_argument("--out", required=True, help="Markdown table to write (a CSV goes beside it)")
+    p.add_argument("--log", help="log file (progress also goes to stderr)")
     p.set_defaults(func=run_dataset)
     register_sim_and_render(subparsers)
     register_training(subparsers)
@@ -26,8 +28,9 @@ def run_dataset(args) -> int:
     from ..planning import PlannerConfig, TrajectoryConfig
     from ..report.tables import write_tables
 
+    log_to(args.log)
     config = load_config(args.config)
-    cfg = dataclass_from(DatasetConfig, {k: v for k, v in config.get("dataset", {}).items() if k != "generator"})
+    cfg = dataclass_from(DatasetConfig, config.get("dataset"))
     planner = PlannerConfig.from_dict(config.get("planner"))
     trajectory = TrajectoryConfig.from_dict(config.get("trajectory"))
     table = bench_dataset(cfg, planner, trajectory, int(config.get("seed", 0)), args.n, args.workers)
@@ -40,12 +43,14 @@ def register_sim_and_render(subparsers) -> None:
     r = subparsers.add_parser("bench-render", help="line-art diagrams per second at each output size")
     r.add_argument("--config", required=True, help="config YAML file, or its sections as JSON")
     r.add_argument("--out", required=True, help="Markdown table to write (a CSV goes beside it)")
+    r.add_argument("--log", help="log file (progress also goes to stderr)")
     r.set_defaults(func=run_render)
 
     s = subparsers.add_parser("bench-rollouts", help="Newton rollouts per second, one at a time and batched")
     s.add_argument("--dataset", help="dataset folder: also time an insertion step of a real assembly")
     s.add_argument("--config", required=True, help="config YAML file, or its sections as JSON")
     s.add_argument("--out", required=True, help="Markdown table to write (a CSV goes beside it)")
+    s.add_argument("--log", help="log file (progress also goes to stderr)")
     s.set_defaults(func=run_rollouts)
 
 
@@ -61,6 +66,7 @@ def run_render(args) -> int:
 
     from ..manuals.bench import bench_render
 
+    log_to(args.log)
     bench = load_config(args.config).get("bench", {})
     sizes = tuple(int(s) for s in bench.get("render_sizes", (224, 512)))
     result = bench_render(sizes=sizes, n_diagrams=int(bench.get("render_diagrams", 16)))
@@ -103,6 +109,7 @@ def run_rollouts(args) -> int:
     from ..sim.bench import bench_rollouts, reference_scenes
     from ..sim.config import SimConfig, resolve_device
 
+    log_to(args.log)
     config = load_config(args.config)
     bench = config.get("bench", {})
     sim = SimConfig.from_dict(config.get("sim"))
@@ -129,6 +136,7 @@ def register_training(subparsers) -> None:
     t.add_argument("--device", default="cpu")
     t.add_argument("--threads", type=int, default=2, help="torch CPU threads")
     t.add_argument("--out", required=True, help="Markdown table to write (a CSV goes beside it)")
+    t.add_argument("--log", help="log file (progress also goes to stderr)")
     t.set_defaults(func=run_training)
 
 
@@ -140,6 +148,7 @@ def run_training(args) -> int:
 
     from .. import bench_training
 
+    log_to(args.log)
     torch.set_num_threads(args.threads)
     config = load_config(args.config)
     batch = int((config.get("train") or {}).get("batch_size", 16))

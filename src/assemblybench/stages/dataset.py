@@ -6,6 +6,7 @@ import json
 import logging
 
 from ..config import dataclass_from, load_config
+from ..logs import log_to
 
 log = logging.getLogger(__name__)
 
@@ -15,6 +16,7 @@ def register(subparsers) -> None:
     p.add_argument("--config", required=True, help="config YAML file, or its sections as JSON")
     p.add_argument("--out", required=True, help="dataset folder to write")
     p.add_argument("--workers", type=int, help="processes (default: dataset.workers)")
+    p.add_argument("--log", help="log file (progress also goes to stderr)")
     p.set_defaults(func=run)
 
     s = subparsers.add_parser("dataset-stats", help="statistics table and figure of a built dataset")
@@ -22,6 +24,7 @@ def register(subparsers) -> None:
     s.add_argument("--table", required=True, help="Markdown table to write")
     s.add_argument("--csv", required=True, help="CSV table to write")
     s.add_argument("--figure", required=True, help="PNG figure to write (a PDF goes beside it)")
+    s.add_argument("--log", help="log file")
     s.set_defaults(func=run_stats)
 
 
@@ -29,8 +32,9 @@ def run(args) -> int:
     from ..dataset import DatasetConfig, build_dataset
     from ..planning import PlannerConfig, TrajectoryConfig
 
+    log_to(args.log)
     config = load_config(args.config)
-    cfg = dataclass_from(DatasetConfig, {k: v for k, v in config.get("dataset", {}).items() if k != "generator"})
+    cfg = dataclass_from(DatasetConfig, config.get("dataset"))
     planner = PlannerConfig.from_dict(config.get("planner"))
     trajectory = TrajectoryConfig.from_dict(config.get("trajectory"))
     if args.workers:
@@ -43,5 +47,6 @@ def run(args) -> int:
 def run_stats(args) -> int:
     from ..report.dataset_stats import write_dataset_stats
 
+    log_to(args.log)
     write_dataset_stats(args.dataset, args.table, args.csv, args.figure)
     return 0

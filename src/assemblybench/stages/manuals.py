@@ -6,20 +6,16 @@ import argparse
 import logging
 import sys
 import time
-from pathlib import Path
 
 from ..config import load_config
+from ..logs import log_to
 
 
 def run(args: argparse.Namespace) -> int:
     from ..manuals.build import build_manuals
     from ..manuals.config import ManualsConfig
 
-    handlers: list[logging.Handler] = [logging.StreamHandler(sys.stderr)]
-    if args.log:
-        Path(args.log).parent.mkdir(parents=True, exist_ok=True)
-        handlers.append(logging.FileHandler(args.log))
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s", handlers=handlers, force=True)
+    log_to(args.log)
     config = load_config(args.config) if args.config else {}
     cfg = ManualsConfig.from_dict(config.get("manuals"), seed=int(config.get("seed", 0)))
     start = time.perf_counter()
@@ -38,7 +34,7 @@ def register(subparsers) -> None:
     p.add_argument("--dataset", required=True, help="dataset folder (assemblies.parquet, parts.parquet, ...)")
     p.add_argument("--out", required=True, help="manuals folder to write")
     p.add_argument("--config", default=None, help="config YAML file, or its sections as JSON; `seed` and `manuals:` are used")
-    p.add_argument("--log", default=None, help="also write the log here")
+    p.add_argument("--log", default=None, help="log file (progress also goes to stderr)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 

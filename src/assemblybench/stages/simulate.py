@@ -77,7 +77,7 @@ def gt_predictions(dataset: Dataset, split: str | None) -> pd.DataFrame:
     return traj[schema.PREDICTIONS.names]
 
 
-def assembly_tasks(rows: pd.DataFrame, dataset: Dataset, T_expected: int | None = None):
+def assembly_tasks(rows: pd.DataFrame, dataset: Dataset):
     """Tasks of one (variant, setting, assembly): yields (step, part_id, task or None, reason or None).
 
     `rows` are that assembly's prediction rows. The task of step s has the parts
@@ -96,7 +96,7 @@ def assembly_tasks(rows: pd.DataFrame, dataset: Dataset, T_expected: int | None 
             reason = f"step {step} names several parts {list(part_ids)}"
         elif part_ids[0] not in meshes:
             reason = f"predicted part {part_ids[0]!r} is not in assembly {aid}"
-        elif list(r.k) != list(range(len(r))) or (T_expected and len(r) != T_expected):
+        elif list(r.k) != list(range(len(r))):
             reason = f"step {step} has time steps {list(r.k)[:4]}..; expected 0..T-1"
         steps.append((int(step), str(part_ids[0]), traj, reason))
     fixed_meshes, fixed_poses = [], []
