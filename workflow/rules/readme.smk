@@ -38,7 +38,7 @@ rule readme_results:
         docs=README_DOCS,
     shell:
         "assemblybench readme-results --results {params.results} --readme {params.readme:q} --docs {params.docs:q} "
-        "--name {params.name} --stamp {output} 2> {log}"
+        "--name {params.name} --stamp {output} --log {log}"
 
 
 rule readme:
