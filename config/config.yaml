@@ -5,7 +5,7 @@ seed: 0
 variants: config/variants.tsv
 
 dataset:
-  n_assemblies: 60
+  n_assemblies: 300   # 240 train, 30 val, 30 test (the test split needs >= 30 for its intervals)
   families: []        # empty: every procedural family
   # share of each family (default 1); twist-and-pull families weigh more so that
   # rotational parts reach the paper's share (5.84 %)
@@ -123,7 +123,7 @@ model:
   max_parts: 20         # larger assemblies are skipped by name (paper: 2..20 parts)
 
 train:
-  epochs: 15            # trajectory model (paper: 1000)
+  epochs: 100           # trajectory model (paper: 1000); the epoch of lowest validation loss is kept
   order_epochs: 30
   batch_size: 16
   lr: 5.0e-4            # paper: 4e-5 over 1000 epochs

@@ -318,6 +318,7 @@ def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainCon
                                   broadcast_buffers=False) if ctx.active else model
 
     train_split, val_split = padded(train, device), padded(val, device) if val else None
+    check_every = math.ceil(epochs / 100)
     bar = tqdm(range(start, epochs), desc=f"{variant.name} {kind}", unit="epoch", initial=start, total=epochs,
                disable=not ctx.is_main)
     for epoch in bar:
@@ -341,6 +342,15 @@ def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainCon
             for k, v in shares.items():
                 sums[k] = sums.get(k, 0.0) + v * len(chunk)
         losses = {k: v / len(train) for k, v in _sum_over_ranks(sums, ctx, device).items()}
+        # evaluation-mode statistics and the validation pass at most ~100 times a run (a small
+        # training set under a step budget has many short epochs), and always after the last epoch
+        if (epoch + 1) % check_every and epoch != epochs - 1:
+            rows += [{"variant": variant.name, "model": kind, "epoch": epoch, "component": k, "value": v}
+                     for k, v in losses.items()]
+            if ctx.is_main:
+                _atomic_save({"spec": spec, "model_state": model.state_dict(), "optimizer_state": optimiser.state_dict(),
+                              "epoch": epoch, "curve": rows, "rng": torch.get_rng_state(), "best": best}, last_path)
+            continue
         recalibrate_batch_norm(model, train_split, train_cfg.batch_size, device, ctx)
         if val:
             val_losses = _mean_losses(model, step, val_split, train_cfg.batch_size, device, ctx)

@@ -85,4 +85,5 @@ def final_outputs():
         *REPORT_TABLE_FILES,
         *REPORT_FIGURE_FILES,
         f"{RESULTS}/report/index.html",
+        f"{RESULTS}/tables/fit_generalisation.md",
     ]

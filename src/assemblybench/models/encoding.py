@@ -22,6 +22,23 @@ def sinusoidal_encoding(n: int, dim: int) -> torch.Tensor:
     return pe
 
 
+def patch_encoding(n_tokens: int, dim: int) -> torch.Tensor:
+    """(K, dim) position encodings of an image's K patch tokens (row-major grid).
+
+    A square grid (K = side^2) gets a 2-D encoding: the first half of the channels
+    encode the row, the second half the column; other K the 1-D encoding of the
+    token index. Tokens of a CNN feature map carry little of where they are in the
+    picture, and a diagram shows where the new part goes by where it is drawn.
+    """
+    side = math.isqrt(n_tokens)
+    if side * side != n_tokens or dim < 4:
+        return sinusoidal_encoding(n_tokens, dim)
+    half = dim // 2
+    row = sinusoidal_encoding(side, half)[:, None].expand(side, side, half)
+    col = sinusoidal_encoding(side, dim - half)[None].expand(side, side, dim - half)
+    return torch.cat([row, col], dim=-1).reshape(n_tokens, dim)
+
+
 class _ShownTokens(torch.autograd.Function):
     """x W^T + b for the tokens of the shown diagrams, read from the batch a block of steps at a
     time: the widened (float32) copy of every token, which the backward pass would otherwise keep,

@@ -5,7 +5,9 @@
 2. a self-attention transformer over the parts;
 3. a cross-attention decoder over the temporal axis: T queries per part
    (part feature + PE(k)) attend to position-encoded instruction features
-   (the part's own step's K tokens + one pooled token per step, each + PE(step));
+   (the part's own step's K tokens + one pooled token per step, each + PE(step),
+   the patch tokens also + a 2-D encoding of their place in the diagram, as a
+   ViT's patch tokens carry it);
 4. a pose head (Manual-PA): Linear(D, 256) + ReLU, translation = Linear(256, 3),
    quaternion = Linear(256, 4) + (1, 0, 0, 0), normalised.
 
@@ -18,7 +20,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from .encoding import InstructionEncoder, sinusoidal_encoding
+from .encoding import InstructionEncoder, patch_encoding, sinusoidal_encoding
 from .pointnet import PointNet
 
 
@@ -65,7 +67,8 @@ class TrajectoryModel(nn.Module):
 
         instr = self.instructions(batch["image"], batch["text"], batch["visible"])  # (B, N steps, K, D)
         K, D = instr.shape[2], instr.shape[3]
-        instr = instr + self.step_pe[:N][None, :, None]
+        # where in the diagram (patch position) and which step each token belongs to
+        instr = instr + self.step_pe[:N][None, :, None] + patch_encoding(K, D).to(instr)[None, None]
         own = torch.gather(instr, 1, step_of_part[:, :, None, None].expand(B, N, K, D))  # (B, N parts, K, D)
         pooled = instr.mean(dim=2)  # (B, N steps, D)
         memory = torch.cat([own, pooled[:, None].expand(B, N, N, D)], dim=2)
