@@ -83,6 +83,7 @@ sim:
   collide_every: 1      # stale contacts (every 5) block parts sliding along a face
   batch_size: 16
   split: test
+  max_assemblies: 8     # simulate a seeded 8 of the 30 test assemblies (every variant x setting on all 30 does not fit 2 cores); static metrics use all 30
   chunk_assemblies: 1   # one per chunk: the two workers stay busy on the 6 test assemblies
   workers: 2
 

@@ -198,3 +198,88 @@ def test_text_effect_from_two_metrics_tables(tables):
     assert dict(zip(te.setting, te.n)) == {"gt_order": 5, "standard": 3}
     np.testing.assert_allclose(te.median_diff, 0.01)
     assert set(te.variant) == {"full"} and set(te.ablation) == {"wo_text"}
+
+
+def _gt_order_rollouts(tmp, aids, name):
+    """Rollouts of the perfect gt_order predictions: the true trajectories, executed exactly."""
+    rows = []
+    for aid in aids:
+        for step, (pid, _, _, traj) in enumerate(TRUE[aid]):
+            rows += pose_rows(aid, step, pid, traj, variant="full", setting="gt_order", contact=False, blown_up=False)
+    schema.write_table(pd.DataFrame(rows), tmp / name, schema.ROLLOUTS)
+    return str(tmp / name)
+
+
+def _subset_config(max_assemblies):
+    return json.dumps({"seed": 0, "metrics": {"bootstrap_resamples": 50}, "sim": {"split": "test", "max_assemblies": max_assemblies}})
+
+
+def test_simulated_metrics_over_the_simulated_subset_static_over_the_split(tables):
+    from assemblybench.sim.config import subset_ids
+
+    [chosen] = subset_ids(["A", "B"], 1, seed=0)
+    n_chosen = len(TRUE[chosen])
+    rollouts = _gt_order_rollouts(tables, [chosen], "subset_roll.parquet")
+    assert run_evaluate(args_for(tables, rollouts=rollouts, variant="full", setting="gt_order", config=_subset_config(1))) == 0
+    m = schema.read_table(tables / "metrics.parquet", schema.METRICS)
+    # static: both test assemblies; simulated: the one of the subset, exact (the other is not a failure)
+    assert agg(m, "gt_order", "n_assemblies") == 2 and agg(m, "gt_order", "n_parts") == 5 and agg(m, "gt_order", "pa") == 1.0
+    assert agg(m, "gt_order", "n_sim_assemblies") == 1
+    assert agg(m, "gt_order", "sim_pa") == 1.0 and agg(m, "gt_order", "sim_sr") == 1.0
+    assert agg(m, "gt_order", "n_failed_rollouts") == 0
+    for name in ("acd_q75", "fcd_q75", "acd_q75_executed", "fcd_q75_executed"):
+        assert agg(m, "gt_order", name) == pytest.approx(0.0, abs=1e-12)  # no +inf from the unsimulated assembly
+    assert set(m[m.metric == "acd"].assembly_id) == {chosen} and len(m[m.metric == "acd"]) == n_chosen
+    assert set(m[m.metric == "sim_pa"].assembly_id.dropna()) == {chosen}
+    # per category: static over every part, simulated over the subset's parts only
+    assert agg(m, "gt_order", "n_parts", category="stationary") == 2 and agg(m, "gt_order", "pa", category="stationary") == 1.0
+    assert agg(m, "gt_order", "sim_pa", category="stationary") == 1.0
+    assert agg(m, "gt_order", "mfcd", category="stationary") == pytest.approx(0.0, abs=1e-12)
+    other_category = "insertion" if chosen == "A" else "translational"  # only in the unsimulated assembly
+    assert agg(m, "gt_order", "pa", category=other_category) == 1.0
+    assert not ((m.metric == "sim_pa") & (m.category == other_category)).any()
+    assert agg(m, "gt_order", "n_assemblies_by_n_steps", step=len(TRUE[chosen])) == 1
+    assert not ((m.metric == "sim_pa_by_n_steps") & (m.step == 5 - n_chosen)).any()
+    failures = schema.read_table(failures_path(tables / "metrics.parquet"), schema.REJECTS)
+    assert failures.empty
+
+    # without the subset the same rollouts leave the other assembly failed
+    assert run_evaluate(args_for(tables, rollouts=rollouts, variant="full", setting="gt_order", config=_subset_config(0))) == 0
+    m = schema.read_table(tables / "metrics.parquet", schema.METRICS)
+    assert agg(m, "gt_order", "n_sim_assemblies") == 2 and agg(m, "gt_order", "sim_pa") == 0.5
+    assert agg(m, "gt_order", "n_failed_rollouts") == 5 - n_chosen
+
+
+def test_missing_rollout_inside_the_subset_counts_failed(tables):
+    from assemblybench.sim.config import subset_ids
+
+    [chosen] = subset_ids(["A", "B"], 1, seed=0)
+    [other] = sorted({"A", "B"} - {chosen})
+    # rollouts of the assembly outside the subset only: the subset's assembly has none
+    rollouts = _gt_order_rollouts(tables, [other], "other_roll.parquet")
+    assert run_evaluate(args_for(tables, rollouts=rollouts, variant="full", setting="gt_order", config=_subset_config(1))) == 0
+    m = schema.read_table(tables / "metrics.parquet", schema.METRICS)
+    assert agg(m, "gt_order", "pa") == 1.0 and agg(m, "gt_order", "n_assemblies") == 2
+    assert agg(m, "gt_order", "n_sim_assemblies") == 1
+    assert agg(m, "gt_order", "sim_pa") == 0.0 and agg(m, "gt_order", "sim_sr") == 0.0
+    assert agg(m, "gt_order", "n_failed_rollouts") == len(TRUE[chosen]) and agg(m, "gt_order", "fcd_q25") == np.inf
+    assert set(m[m.metric == "acd"].assembly_id) == {chosen}
+    failures = schema.read_table(failures_path(tables / "metrics.parquet"), schema.REJECTS)
+    assert set(failures.assembly_id) == {chosen} and (failures.reason == "no rollout for this assembly").all()
+
+
+def test_evaluate_gt_sim_scores_the_simulated_subset(tables):
+    from assemblybench.sim.config import subset_ids
+
+    [chosen] = subset_ids(["A", "B"], 1, seed=0)
+    rows = []
+    for step, (pid, _, _, traj) in enumerate(TRUE[chosen]):
+        rows += pose_rows(chosen, step, pid, traj, variant="ground_truth", setting="gt_order", contact=False, blown_up=False)
+    schema.write_table(pd.DataFrame(rows), tables / "gt_roll.parquet", schema.ROLLOUTS)
+    args = argparse.Namespace(dataset=str(tables / "dataset"), rollouts=str(tables / "gt_roll.parquet"), out=str(tables / "gt.parquet"),
+                              exceptions=str(tables / "gt_exc.parquet"), config=_subset_config(1), log=None)
+    assert run_evaluate_gt_sim(args) == 0
+    m = schema.read_table(tables / "gt.parquet", schema.METRICS)
+    assert agg(m, "gt_order", "n_assemblies") == 1 and agg(m, "gt_order", "n_sim_assemblies") == 1
+    assert agg(m, "gt_order", "sim_pa") == 1.0
+    assert schema.read_table(tables / "gt_exc.parquet", schema.GT_SIM_EXCEPTIONS).empty

@@ -206,3 +206,40 @@ def test_report_calls_out_models_that_do_not_beat_the_sanity_baselines(tmp_path)
     note = re.search(r'<p class="note">' + SANITY_MARK + r" Learned models whose static PA does not beat[^<]*</p>", html)
     assert note is not None
     assert note.group(0).count("w/o text") == 2 and note.group(0).count("ManualPA") == 2 and "AssemblyDyno" not in note.group(0)
+
+
+def test_main_caption_says_simulated_metrics_are_on_a_seeded_subset(tmp_path):
+    """n_sim_assemblies < n_assemblies in the metrics rows: the main table's column, its LaTeX caption,
+    the page's caption and the README's caption say the simulated metrics are on a subset."""
+    from PIL import Image
+
+    from assemblybench.io import schema
+    from assemblybench.report.readme import results_block
+    from assemblybench.report.result_tables import SIM_ASSEMBLIES, sim_subset_note
+
+    sentence = "Simulated metrics (sim PA / SR, ACD / FCD) on a seeded subset of 8 of the 30 test assemblies"
+    results = write_results(tmp_path / "results")
+    assert _run(["--results", str(results), "--only", "tables"]) == 0
+    main_csv = pd.read_csv(results / "tables" / "main.csv", dtype=str, keep_default_na=False)
+    assert sim_subset_note(main_csv) == ""  # the fixture's rows have no n_sim_assemblies: nothing to say
+    for path in [*(results / "metrics").glob("*/standard.parquet"), *(results / "metrics").glob("*/gt_order.parquet")]:
+        frame = schema.read_table(path, schema.METRICS)
+        agg = frame.assembly_id.isna() & frame.category.isna() & frame.step.isna() & frame.k.isna()
+        frame.loc[agg & (frame.metric == "n_assemblies"), "value"] = 30.0
+        extra = frame[agg & (frame.metric == "n_assemblies")].assign(metric="n_sim_assemblies", value=8.0)
+        schema.write_table(pd.concat([frame, extra], ignore_index=True), path, schema.METRICS)
+    assert _run(["--results", str(results), "--only", "tables"]) == 0
+    main_csv = pd.read_csv(results / "tables" / "main.csv", dtype=str, keep_default_na=False)
+    std = main_csv[main_csv.Setting == "Standard setting"].set_index("Model")
+    assert std.loc["AssemblyDyno", SIM_ASSEMBLIES] == "8 of 30" and std.loc["w/o trajectory", SIM_ASSEMBLIES] == "-"
+    assert sim_subset_note(main_csv).startswith(sentence) and "static metrics on all 30" in sim_subset_note(main_csv)
+    assert sentence in (results / "tables" / "main.tex").read_text()
+    figs = results / "figures"
+    figs.mkdir(parents=True, exist_ok=True)
+    for stem in FIGURES:
+        Image.new("RGB", (4, 4), "red").save(figs / f"{stem}.png")
+    assert _run(["--results", str(results), "--only", "page"]) == 0
+    html = (results / "report" / "index.html").read_text()
+    caption = re.search(r'<p class="note">Test split\. Each cell[^<]*</p>', html)
+    assert caption is not None and sentence in caption.group(0)  # in the main table's caption
+    assert sentence in results_block(results, {})  # the README's copy of the caption

@@ -70,9 +70,21 @@ def is_simulated(variant, setting):
     return setting in VARIANTS[variant].simulated_settings
 
 
-def stage_config(*sections):
-    """The seed and the named config sections, as the JSON a stage's --config takes."""
-    return json.dumps({"seed": config["seed"], **{s: config.get(s, {}) for s in sections}}, sort_keys=True)
+# the sim keys that choose the simulated assemblies (sim.config.simulated_ids)
+SIM_SUBSET_KEYS = ("split", "max_assemblies")
+
+
+def stage_config(*sections, sim_subset=False):
+    """The seed and the named config sections, as the JSON a stage's --config takes.
+
+    sim_subset: also the sim keys of SIM_SUBSET_KEYS, for a stage that must know which
+    assemblies were simulated; only those keys, so a simulator setting reaches it
+    through its rollouts alone.
+    """
+    out = {"seed": config["seed"], **{s: config.get(s, {}) for s in sections}}
+    if sim_subset:
+        out["sim"] = {k: v for k, v in config.get("sim", {}).items() if k in SIM_SUBSET_KEYS}
+    return json.dumps(out, sort_keys=True)
 
 
 def final_outputs():

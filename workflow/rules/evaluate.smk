@@ -22,7 +22,7 @@ rule evaluate_variant:
     benchmark:
         f"{BENCH}/evaluate/{{variant}}_{{setting}}.tsv"
     params:
-        config=stage_config("metrics"),
+        config=stage_config("metrics", sim_subset=True),  # simulated metrics over the simulated subset
         code=stage_digest("evaluate"),
         dataset=DATASET,
         rollouts=lambda wildcards, input: f"--rollouts {input.rollouts}" if hasattr(input, "rollouts") else "",
@@ -44,7 +44,7 @@ rule evaluate_gt_sim:
     benchmark:
         f"{BENCH}/evaluate/ground_truth_sim.tsv"
     params:
-        config=stage_config("metrics"),
+        config=stage_config("metrics", sim_subset=True),
         code=stage_digest("evaluate-gt-sim"),
         dataset=DATASET,
     shell:

@@ -298,6 +298,7 @@ properties:
       resolve_steps: {type: integer, minimum: 1, default: 200, description: "Substeps of the interpenetration post-processing."}
       resolve_dt: {type: number, exclusiveMinimum: 0, default: 0.2, description: "Seconds the interpenetration post-processing runs."}
       split: {type: ["string", "null"], default: test, description: "Split whose true trajectories simulate-gt replays; null for every assembly."}
+      max_assemblies: {type: integer, minimum: 0, default: 0, description: "0 simulates every assembly of split; n > 0 only a fixed, seeded subset of n of them (the same for every variant, setting and ground-truth replay). Simulated metrics are then computed over that subset, static metrics over the whole split."}
       chunk_assemblies: {type: integer, minimum: 1, default: 4, description: "Assemblies per cached chunk of the simulate stage (resumability)."}
       workers: {type: integer, minimum: 1, default: 1, description: "Processes of the simulate stage (one chunk each)."}
 

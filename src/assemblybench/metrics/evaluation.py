@@ -20,9 +20,10 @@ Metric names (aggregate rows leave assembly_id/part_id/step/k/category null):
   assemblies; an assembly with no predicted part has no shape, so its SCD is
   NaN and left out of the SCD mean, while it counts as PA = SR = 0 and KD = 0),
   ``n_assemblies``, ``n_parts``, ``n_missing_parts``; with rollouts ``sim_pa``,
-  ``sim_sr``, ``acd_q25/q50/q75``, ``fcd_q25/q50/q75`` (over all parts, a
+  ``sim_sr``, ``acd_q25/q50/q75``, ``fcd_q25/q50/q75`` (over all simulated parts, a
   failed rollout as +inf), ``acd_q25_executed`` ... ``fcd_q75_executed`` (the
-  same, a blown-up rollout scored on its executed poses), ``n_failed_rollouts``.
+  same, a blown-up rollout scored on its executed poses), ``n_failed_rollouts``,
+  ``n_sim_assemblies``.
 - per category (category): ``n_parts``, ``pa``, and with rollouts ``macd``,
   ``mfcd`` (failed rollouts +inf), ``macd_executed``, ``mfcd_executed``,
   ``sim_pa`` (pooled over that category's parts).
@@ -32,6 +33,11 @@ Metric names (aggregate rows leave assembly_id/part_id/step/k/category null):
   ``n_assemblies_by_n_steps``.
 - per frame (k): ``trans_err_pred_q25/q50/q75`` and with rollouts
   ``trans_err_sim_q25/q50/q75``.
+
+Simulated metrics (every ``sim_*``, ``acd*``, ``fcd*``, ``macd*``, ``mfcd*``, ``trans_err_sim*``
+and ``n_failed_rollouts`` row) are computed over the assemblies evaluated with rollouts
+(``executed`` given), static ones over all: with ``sim.max_assemblies`` only a seeded subset
+is simulated, and ``n_sim_assemblies`` says how many beside ``n_assemblies``.
 
 In the gt_order setting the order is given, so no ``kd``, ``kd_plain`` or ``pred_step`` rows
 are written.
@@ -154,7 +160,9 @@ def metric_rows(results: list[AssemblyResult], cfg: MetricsConfig, variant: str,
     if not results:
         raise ValueError(f"{variant}/{setting}: no assemblies to evaluate")
     thr = cfg.pa_threshold
-    simulated = results[0].acd is not None
+    # simulated metrics over the assemblies that have rollouts; static ones over all
+    sim_results = [r for r in results if r.acd is not None]
+    simulated = bool(sim_results)
     rows: list[dict] = []
     per_asm = []
     for r in results:
@@ -165,56 +173,57 @@ def metric_rows(results: list[AssemblyResult], cfg: MetricsConfig, variant: str,
             rows.append(_row("part_correct", ok[i], **keys))
             if r.pred_steps is not None:
                 rows.append(_row("pred_step", r.pred_steps[i], **keys))
-            if simulated:
+            if r.acd is not None:
                 rows += [_row("acd", r.acd[i], **keys), _row("fcd", r.fcd[i], **keys), _row("sim_failed", r.sim_failed[i], **keys),
                          _row("sim_part_correct", r.sim_fcd[i] <= thr, **keys)]
         a = {"assembly_id": aid, "n_steps": len(r.gt.part_ids), "kd": r.kd, "kd_plain": r.kd_plain, "scd": r.scd, "pa": part_accuracy(r.part_cd, thr), "sr": success(r.part_cd, thr)}
-        if simulated:
+        if r.acd is not None:
             a.update(sim_pa=part_accuracy(r.sim_fcd, thr), sim_sr=success(r.sim_fcd, thr))
         per_asm.append(a)
     asm = pd.DataFrame(per_asm)
     asm_metrics = ["n_steps", "scd", "pa", "sr"] + (["kd", "kd_plain"] if results[0].pred_steps is not None else []) + (["sim_pa", "sim_sr"] if simulated else [])
     for a in per_asm:
-        rows += [_row(m, a[m], assembly_id=a["assembly_id"]) for m in asm_metrics]
+        rows += [_row(m, a[m], assembly_id=a["assembly_id"]) for m in asm_metrics if m in a]
 
     # aggregates: per-shape values, then the mean over shapes
     for m in asm_metrics:
-        if m != "n_steps":
+        if m != "n_steps":  # sim_pa / sim_sr are NaN (left out) where not simulated
             rows.append(_row(m, np.nanmean(asm[m]) if asm[m].notna().any() else np.nan))
     part_cd = np.concatenate([r.part_cd for r in results])
     rows += [_row("n_assemblies", len(results)), _row("n_parts", len(part_cd)), _row("n_missing_parts", np.isinf(part_cd).sum())]
     categories = np.concatenate([r.gt.categories for r in results])
-    acd = fcd = sim_acd = sim_fcd = None
+    for _, c in by_category(categories, None, None, part_cd <= thr, None).iterrows():
+        rows += [_row(m, c[m], category=c.category) for m in ("n_parts", "pa")]
     if simulated:
-        acd = np.concatenate([r.acd for r in results])
-        fcd = np.concatenate([r.fcd for r in results])
-        sim_acd = np.concatenate([r.sim_acd for r in results])
-        sim_fcd = np.concatenate([r.sim_fcd for r in results])
+        acd = np.concatenate([r.acd for r in sim_results])
+        fcd = np.concatenate([r.fcd for r in sim_results])
+        sim_acd = np.concatenate([r.sim_acd for r in sim_results])
+        sim_fcd = np.concatenate([r.sim_fcd for r in sim_results])
         # headline quartiles with failed rollouts as +inf; "_executed" on the executed poses
         for name, suffix, values in (("acd", "", sim_acd), ("fcd", "", sim_fcd), ("acd", "_executed", acd), ("fcd", "_executed", fcd)):
             for q, v in zip(cfg.quartiles, quantiles(values, cfg.quartiles)):
                 rows.append(_row(f"{name}_q{round(q * 100)}{suffix}", v))
-        rows.append(_row("n_failed_rollouts", np.concatenate([r.sim_failed for r in results]).sum()))
-
-    cats = by_category(categories, sim_acd, sim_fcd, part_cd <= thr, sim_fcd <= thr if simulated else None)
-    for _, c in cats.iterrows():
-        names = ["n_parts", "pa"] + (["macd", "mfcd", "sim_pa"] if simulated else [])
-        rows += [_row(m, c[m], category=c.category) for m in names]
-    if simulated:
-        executed = by_category(categories, acd, fcd, part_cd <= thr, None)
-        for _, c in executed.iterrows():
+        rows.append(_row("n_failed_rollouts", np.concatenate([r.sim_failed for r in sim_results]).sum()))
+        rows.append(_row("n_sim_assemblies", len(sim_results)))
+        # per category over the simulated assemblies' parts
+        sim_categories = np.concatenate([r.gt.categories for r in sim_results])
+        sim_static_ok = np.concatenate([r.part_cd for r in sim_results]) <= thr  # by_category wants it; not written
+        for _, c in by_category(sim_categories, sim_acd, sim_fcd, sim_static_ok, sim_fcd <= thr).iterrows():
+            rows += [_row(m, c[m], category=c.category) for m in ("macd", "mfcd", "sim_pa")]
+        for _, c in by_category(sim_categories, acd, fcd, sim_static_ok, None).iterrows():
             rows += [_row(f"{m}_executed", c[m], category=c.category) for m in ("macd", "mfcd")]
 
-    protocols = [("", "pa", "sr")] + ([("sim_", "sim_pa", "sim_sr")] if simulated else [])
-    for prefix, pa_col, sr_col in protocols:
-        bins = by_step_count(asm.n_steps, asm[pa_col], asm[sr_col], cfg.step_bin_edges, cfg.ci_level, cfg.bootstrap_resamples, seed)
+    sim_asm = asm[asm.sim_pa.notna()] if simulated else None
+    protocols = [("", asm, "pa", "sr")] + ([("sim_", sim_asm, "sim_pa", "sim_sr")] if simulated else [])
+    for prefix, table, pa_col, sr_col in protocols:
+        bins = by_step_count(table.n_steps, table[pa_col], table[sr_col], cfg.step_bin_edges, cfg.ci_level, cfg.bootstrap_resamples, seed)
         for _, b in bins.iterrows():
             for col in ("pa", "pa_lo", "pa_hi", "sr", "sr_lo", "sr_hi"):
                 rows.append(_row(f"{prefix}{col.replace('_', '_by_n_steps_') if '_' in col else col + '_by_n_steps'}", b[col], step=int(b.bin)))
             if not prefix:
                 rows.append(_row("n_assemblies_by_n_steps", b.n, step=int(b.bin)))
 
-    bands = [("pred", [r.trans_err_pred for r in results])] + ([("sim", [r.trans_err_sim for r in results])] if simulated else [])
+    bands = [("pred", [r.trans_err_pred for r in results])] + ([("sim", [r.trans_err_sim for r in sim_results])] if simulated else [])
     for name, errs in bands:
         q = per_frame_bands(np.concatenate(errs), cfg.quartiles)
         for qi, qv in enumerate(cfg.quartiles):

@@ -110,7 +110,8 @@ def write_result_tables(inputs: ReportInputs, out_dir: str | Path) -> list[Path]
     written = []
     for stem, frame in result_tables(inputs).items():
         title = TABLES[stem][0]
-        write_tables(frame, out_dir / f"{stem}.md", out_dir / f"{stem}.csv", out_dir / f"{stem}.tex", title=title)
+        note = rt.sim_subset_note(frame) if stem == "main" else ""
+        write_tables(frame, out_dir / f"{stem}.md", out_dir / f"{stem}.csv", out_dir / f"{stem}.tex", title=title, caption=note)
         written += [out_dir / f"{stem}.{ext}" for ext in ("md", "csv", "tex")]
         log.info("table %s: %d rows", stem, len(frame))
     return written
@@ -196,6 +197,8 @@ def write_report_page(tables_dir: str | Path, figures_dir: str | Path, page: str
             raise FileNotFoundError(f"{tables_dir / stem}.csv: table missing; run `assemblybench report --only tables` first")
         if frame is not None:
             note = rt.sanity_callout(frame) if stem == "main" and "Note" in frame.columns else ""
+            if stem == "main":  # a simulated subset changes what the numbers are over
+                caption = " ".join(c for c in (caption, rt.sim_subset_note(frame)) if c)
             sections.append(Section(head, caption, table=frame, note=note))
     for stem, (head, caption) in {**EXTRA_FIGURES, **FIGURES}.items():
         png = figures_dir / f"{stem}.png"

@@ -25,6 +25,7 @@ import pandas as pd
 
 from ..io import schema
 from .build import EXTRA_FIGURES, FIGURES, TABLES
+from .result_tables import sim_subset_note
 from .tables import to_markdown
 
 BEGIN = "<!-- results:begin -->"
@@ -139,6 +140,9 @@ def _table(path: Path, stem: str, title: str | None = None) -> str:
     if not text.startswith("#"):
         text = f"### {TABLES.get(stem, (title or stem,))[0]}\n\n{text}"
     caption = TABLES.get(stem, (None, ""))[1]
+    csv = path.with_suffix(".csv")
+    if stem == "main" and csv.exists():  # the report's caption sentence on a simulated subset
+        caption = " ".join(c for c in (caption, sim_subset_note(pd.read_csv(csv, dtype=str, keep_default_na=False))) if c)
     return f"{text}\n\n{caption}" if caption else text
 
 

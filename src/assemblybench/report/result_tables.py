@@ -23,6 +23,7 @@ from .results import aggregate, by_category, display_scale, display_value
 NOT_RUN = "not run"
 NOT_AVAILABLE = "n/a"
 SANITY_MARK = "\u2020"  # dagger
+SIM_ASSEMBLIES = "Sim. assemblies"  # main-table column: "<simulated> of <evaluated>" assemblies
 MetricsTables = dict[tuple[str, str], pd.DataFrame]
 
 _MAIN_HEADERS = {
@@ -90,6 +91,7 @@ def main_table(metrics: MetricsTables) -> pd.DataFrame:
                     row[_MAIN_HEADERS[m]] = "-"  # the order is given
                 else:
                     row[_MAIN_HEADERS[m]] = cell(m, agg.get(m), ref.get(m), frame is not None)
+            row[SIM_ASSEMBLIES] = _sim_assemblies(agg)
             row["Note"] = ""
             pa = _static_pa(metrics, variant, setting)
             if variant not in paper.SANITY_BASELINES and best is not None and pa is not None and pa <= best[1]:
@@ -98,6 +100,29 @@ def main_table(metrics: MetricsTables) -> pd.DataFrame:
                                f"({best[0]} PA {number('pa', display_value('pa', best[1]))} %)")
             rows.append(row)
     return pd.DataFrame(rows)
+
+
+def _sim_assemblies(agg: dict) -> str:
+    """"n of m": the assemblies behind the simulated metrics of a row and those behind its static ones; "-" if not simulated."""
+    n, m = agg.get("n_sim_assemblies"), agg.get("n_assemblies")
+    if n is None or m is None or not (math.isfinite(n) and math.isfinite(m)):
+        return "-"
+    return f"{int(n)} of {int(m)}"
+
+
+def sim_subset_note(main: pd.DataFrame) -> str:
+    """The main table's caption sentence on a simulated subset (``sim.max_assemblies``), from its
+    SIM_ASSEMBLIES column (as written, or read back from CSV); "" when every row simulated all."""
+    if SIM_ASSEMBLIES not in main.columns:
+        return ""
+    pairs = sorted({(int(a), int(b)) for a, b in main[SIM_ASSEMBLIES].astype(str).str.extract(r"^(\d+) of (\d+)$").dropna().values
+                    if int(a) < int(b)})
+    if not pairs:
+        return ""
+    subsets = " / ".join(f"{n} of the {m}" for n, m in pairs)
+    totals = " / ".join(sorted({str(m) for _, m in pairs}, key=int))
+    return (f"Simulated metrics (sim PA / SR, ACD / FCD) on a seeded subset of {subsets} test assemblies "
+            f"(sim.max_assemblies; column {SIM_ASSEMBLIES}); static metrics on all {totals}.")
 
 
 def sanity_callout(main: pd.DataFrame) -> str:
@@ -288,12 +313,12 @@ def simulator_settings_table(sim_config: dict | None) -> pd.DataFrame:
     for name, (description, value) in paper.SIM_SETTINGS.items():
         ours = sim_config.get(name)
         rows.append({"Parameter": name, "Description": description, "Ours": NOT_AVAILABLE if ours is None else f"{ours:g}" if isinstance(ours, (int, float)) else str(ours), "Paper": f"{value:g}"})
-    for name in ("solver", "dt", "friction_override"):
+    for name in ("solver", "dt", "friction_override", "max_assemblies"):
         if name in sim_config:
             rows.append({"Parameter": name, "Description": "(ours only)", "Ours": str(sim_config[name]), "Paper": ""})
     return pd.DataFrame(rows)
 
 
 __all__ = ["main_table", "category_table", "ablation_table", "masked_table", "classical_table", "simulator_table",
-           "better_sanity_baseline", "sanity_callout", "SANITY_MARK",
+           "better_sanity_baseline", "sanity_callout", "sim_subset_note", "SANITY_MARK", "SIM_ASSEMBLIES",
            "simulator_settings_table", "cell", "number", "NOT_RUN", "NOT_AVAILABLE", "display_scale"]

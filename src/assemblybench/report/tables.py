@@ -36,12 +36,13 @@ def to_latex(frame: pd.DataFrame, caption: str = "") -> str:
 
 
 def write_tables(frame: pd.DataFrame, markdown: str | Path, csv: str | Path | None = None,
-                 latex: str | Path | None = None, title: str = "") -> None:
-    """Write one table in each requested format."""
+                 latex: str | Path | None = None, title: str = "", caption: str = "") -> None:
+    """Write one table in each requested format; `caption` follows the title in the LaTeX caption only
+    (the report and README put their captions beside the Markdown)."""
     markdown = Path(markdown)
     markdown.parent.mkdir(parents=True, exist_ok=True)
     markdown.write_text((f"### {title}\n\n" if title else "") + to_markdown(frame))
     if csv is not None:
         frame.to_csv(csv, index=False)
     if latex is not None:
-        Path(latex).write_text(to_latex(frame, title))
+        Path(latex).write_text(to_latex(frame, ". ".join(c for c in (title, caption) if c)))

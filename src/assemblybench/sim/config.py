@@ -36,6 +36,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
 
+import numpy as np
+
 # Newton 1.8's ShapeConfig defaults for the friction ablation
 NEWTON_DEFAULT_MU = 1.0
 NEWTON_DEFAULT_KF = 1000.0
@@ -78,6 +80,7 @@ class SimConfig:
     resolve_dt: float = 0.2  # seconds the post-processing runs
     # stage settings
     split: str | None = "test"  # assemblies simulated by simulate-gt; None: all (simulate takes every predicted one)
+    max_assemblies: int = 0  # > 0: simulate only a seeded subset of this many assemblies of `split` (simulated_ids)
     chunk_assemblies: int = 4  # assemblies per cached chunk (resumability)
     workers: int = 1  # processes, one chunk each at a time
 
@@ -101,6 +104,35 @@ class SimConfig:
 
     def with_(self, **changes) -> "SimConfig":
         return replace(self, **changes)
+
+
+# second word of the subset's seed sequence, so the subset is not tied to any other draw from `seed`
+SUBSET_STREAM = 0x5B5E7
+
+
+def subset_ids(ids, max_assemblies: int, seed: int) -> list[str]:
+    """The simulated assemblies among `ids`, sorted: all of them if max_assemblies is 0 (or not
+    below their number), else the first max_assemblies of a seeded permutation of the sorted ids.
+
+    A larger max_assemblies keeps every assembly of a smaller one (one permutation, a longer prefix).
+    """
+    ids = sorted(ids)
+    if max_assemblies < 0:
+        raise ValueError(f"sim.max_assemblies = {max_assemblies}; expected 0 (every assembly) or a positive count")
+    if max_assemblies == 0 or max_assemblies >= len(ids):
+        return ids
+    order = np.random.default_rng([int(seed), SUBSET_STREAM]).permutation(len(ids))
+    return sorted(ids[i] for i in order[:max_assemblies])
+
+
+def simulated_ids(dataset, config: "SimConfig", seed: int) -> list[str]:
+    """The assemblies of ``config.split`` whose steps are simulated (see ``subset_ids``).
+
+    The one place the subset is chosen: the simulate stage, the ground-truth replays and the
+    evaluate stage all call it, so they agree on it for every variant and setting.
+    `dataset` is an ``io.dataset.Dataset`` (anything with ``ids(split)``).
+    """
+    return subset_ids(dataset.ids(config.split), config.max_assemblies, seed)
 
 
 def resolve_device(device: str) -> str:

@@ -13,6 +13,11 @@ written.
 ``evaluate-text-effect`` compares the static per-part chamfer of the full
 model with that of its no-text variant (the appendix's text-effect figure).
 
+With ``sim.max_assemblies`` > 0 only a seeded subset of ``sim.split`` is simulated
+(``sim.config.simulated_ids``): the simulated metrics are computed over the evaluated
+assemblies of that subset and the static ones over the whole split; an assembly of the
+subset without rollout rows still counts as failed.
+
 ``evaluate-gt-sim`` runs the same simulated metrics on rollouts of the ground
 truth trajectories (variant "ground_truth"): a sanity check of the simulator.
 Its exceptions table lists every true part that does not end correct in
@@ -35,6 +40,7 @@ from ..io.dataset import Dataset
 from ..metrics.breakdown import text_effect
 from ..metrics.config import MetricsConfig
 from ..metrics.evaluation import AssemblyResult, GroundTruth, evaluate_assembly, metric_rows
+from ..sim.config import SimConfig, simulated_ids
 
 log = logging.getLogger(__name__)
 
@@ -106,6 +112,17 @@ def ground_truth(dataset: Dataset, split: str | None) -> list[GroundTruth]:
     return out
 
 
+def simulated_subset(dataset: Dataset, sim: SimConfig, seed: int) -> set[str] | None:
+    """The assemblies that have rollouts when sim.max_assemblies > 0 (``simulated_ids``, as the
+    simulate stage chose them); None when every evaluated assembly is simulated."""
+    return None if sim.max_assemblies == 0 else set(simulated_ids(dataset, sim, seed))
+
+
+def in_subset(gts: list[GroundTruth], subset: set[str] | None) -> list[GroundTruth]:
+    """The assemblies of `gts` in `subset` (all of them for None)."""
+    return gts if subset is None else [g for g in gts if g.assembly_id in subset]
+
+
 def part_trajectories(gt: GroundTruth, rows: pd.DataFrame | None, what: str, path: str, stage: str = "evaluate") -> tuple[np.ndarray, np.ndarray, list[dict]]:
     """Per-part (N, T, 7) poses and (N,) steps from one assembly's prediction/rollout rows.
 
@@ -164,8 +181,13 @@ def blown_up_parts(gt: GroundTruth, rows: pd.DataFrame | None) -> np.ndarray:
 # ---------------------------------------------------------------- evaluation
 
 
-def evaluate_tables(gts: list[GroundTruth], predictions: pd.DataFrame, rollouts: pd.DataFrame | None, cfg: MetricsConfig, seed: int, predictions_path: str = "", rollouts_path: str = "", variants: list[tuple[str, str]] | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """METRICS rows and failure records of every (variant, setting) to evaluate."""
+def evaluate_tables(gts: list[GroundTruth], predictions: pd.DataFrame, rollouts: pd.DataFrame | None, cfg: MetricsConfig, seed: int, predictions_path: str = "", rollouts_path: str = "", variants: list[tuple[str, str]] | None = None, simulated: set[str] | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """METRICS rows and failure records of every (variant, setting) to evaluate.
+
+    With rollouts, `simulated` names the assemblies that were simulated (None: all of
+    them): only those enter the simulated metrics, and one of them without rollout rows
+    counts as failed.
+    """
     if variants is None:
         variants = sorted(predictions.groupby(["variant", "setting"]).groups)
     if not variants:
@@ -182,13 +204,16 @@ def evaluate_tables(gts: list[GroundTruth], predictions: pd.DataFrame, rollouts:
         extra = sorted(set(pred_by_asm) - known)
         if extra:
             log.info("%s/%s: %d predicted assemblies are not in the evaluated split; not scored", variant, setting, len(extra))
+        if roll_by_asm is not None and simulated is not None:
+            log.info("%s/%s: simulated metrics over the %d of %d assemblies in the simulated subset (sim.max_assemblies)",
+                     variant, setting, len(in_subset(gts, simulated)), len(gts))
         results: list[AssemblyResult] = []
         for gt in tqdm(gts, desc=f"evaluate {variant}/{setting}", unit="assembly"):
             stage = f"evaluate:{variant}/{setting}"
             poses, steps, fails = part_trajectories(gt, pred_by_asm.get(gt.assembly_id), "prediction", predictions_path, stage)
             failures += fails
             executed = failed = None
-            if roll_by_asm is not None:
+            if roll_by_asm is not None and (simulated is None or gt.assembly_id in simulated):
                 rows = roll_by_asm.get(gt.assembly_id)
                 executed, _, rfails = part_trajectories(gt, rows, "rollout", rollouts_path, stage)
                 failures += rfails
@@ -221,10 +246,11 @@ def gt_sim_exceptions(results: list[AssemblyResult], failures: pd.DataFrame, thr
 # ---------------------------------------------------------------- commands
 
 
-def _setup(args) -> tuple[MetricsConfig, int]:
+def _setup(args) -> tuple[MetricsConfig, int, SimConfig]:
+    """The metrics section, the seed and the sim section (its split and max_assemblies choose the simulated subset)."""
     log_to(args.log)
     config = load_config(args.config)
-    return dataclass_from(MetricsConfig, config.get("metrics")), int(config.get("seed", 0))
+    return dataclass_from(MetricsConfig, config.get("metrics")), int(config.get("seed", 0)), SimConfig.from_dict(config.get("sim"))
 
 
 def failures_path(out: str) -> Path:
@@ -233,8 +259,9 @@ def failures_path(out: str) -> Path:
 
 
 def run_evaluate(args) -> int:
-    cfg, seed = _setup(args)
-    gts = ground_truth(Dataset(args.dataset), cfg.split)
+    cfg, seed, sim = _setup(args)
+    dataset = Dataset(args.dataset)
+    gts = ground_truth(dataset, cfg.split)
     predictions = schema.read_table(args.predictions, schema.PREDICTIONS)
     rollouts = schema.read_table(args.rollouts, schema.ROLLOUTS) if args.rollouts else None
     variants = None
@@ -242,7 +269,8 @@ def run_evaluate(args) -> int:
         if not (args.variant and args.setting):
             raise ValueError("pass both --variant and --setting, or neither")
         variants = [(args.variant, args.setting)]
-    metrics, failures = evaluate_tables(gts, predictions, rollouts, cfg, seed, args.predictions, args.rollouts or "", variants)
+    metrics, failures = evaluate_tables(gts, predictions, rollouts, cfg, seed, args.predictions, args.rollouts or "", variants,
+                                        simulated_subset(dataset, sim, seed))
     schema.write_table(metrics, args.out, schema.METRICS)
     schema.write_table(failures, args.failures or failures_path(args.out), schema.REJECTS)
     log.info("wrote %s (%d rows) and %d failure records", args.out, len(metrics), len(failures))
@@ -250,8 +278,13 @@ def run_evaluate(args) -> int:
 
 
 def run_evaluate_gt_sim(args) -> int:
-    cfg, seed = _setup(args)
-    gts = ground_truth(Dataset(args.dataset), cfg.split)
+    cfg, seed, sim = _setup(args)
+    dataset = Dataset(args.dataset)
+    # the replay covers the simulated subset only: score those assemblies
+    gts = in_subset(ground_truth(dataset, cfg.split), simulated_subset(dataset, sim, seed))
+    if not gts:
+        raise ValueError(f"{args.dataset}: no assembly of metrics split {cfg.split!r} is in the simulated subset "
+                         f"of sim split {sim.split!r}; make the two splits agree")
     rollouts = schema.read_table(args.rollouts, schema.ROLLOUTS)
     rollouts = rollouts[rollouts.variant == "ground_truth"]
     settings = sorted(rollouts.setting.unique()) or ["gt_order"]
@@ -295,7 +328,7 @@ def text_effect_table(full: pd.DataFrame, ablation: pd.DataFrame, n_bins: int) -
 
 
 def run_text_effect(args) -> int:
-    cfg, _ = _setup(args)
+    cfg, _, _ = _setup(args)
     full = schema.read_table(args.full, schema.METRICS)
     ablation = schema.read_table(args.ablation, schema.METRICS)
     for path, m in ((args.full, full), (args.ablation, ablation)):

@@ -11,6 +11,10 @@ and writes the stuck shares and simulated PA / SR as (metric, value, n) rows.
 ``postprocess`` resolves the interpenetrations of one variant's predicted final
 poses in Newton and writes the static PA / SR before and after, computed by the
 evaluate stage's functions.
+
+With ``sim.max_assemblies`` > 0 every one of them covers the seeded subset of
+``sim.split`` that the simulate stage uses (``sim.config.simulated_ids``), and
+its rows count those assemblies only.
 """
 
 from __future__ import annotations
@@ -39,7 +43,7 @@ from ..sim_experiments import (
     postprocess_final_poses,
     postprocess_rows,
 )
-from .evaluate import blown_up_parts, ground_truth, part_trajectories
+from .evaluate import blown_up_parts, ground_truth, in_subset, part_trajectories, simulated_subset
 from .simulate import gt_predictions, simulate_table
 
 log = logging.getLogger(__name__)
@@ -97,9 +101,10 @@ def _scales(dataset: Dataset) -> dict[str, float]:
 # ---------------------------------------------------------------- friction ablation
 
 
-def arm_predictions(dataset: Dataset, split: str | None, offset_fraction: float, seed: int) -> pd.DataFrame:
-    """The commanded trajectories of a replay: the true ones, or with offset starts if offset_fraction > 0."""
-    preds = gt_predictions(dataset, split)
+def arm_predictions(dataset: Dataset, split: str | None, offset_fraction: float, seed: int, max_assemblies: int = 0) -> pd.DataFrame:
+    """The commanded trajectories of a replay: the true ones, or with offset starts if offset_fraction > 0
+    (of the seeded subset of `split` if max_assemblies > 0, as ``simulate-gt``)."""
+    preds = gt_predictions(dataset, split, max_assemblies, seed)
     if offset_fraction > 0:
         preds = offset_predictions(preds, _scales(dataset), offset_fraction, seed, OFFSET_VARIANT)
     return preds
@@ -108,7 +113,7 @@ def arm_predictions(dataset: Dataset, split: str | None, offset_fraction: float,
 def simulate_arm(dataset_root: str | Path, out: str | Path, config: SimConfig, friction: bool,
                  offset_fraction: float, seed: int) -> pd.DataFrame:
     """ROLLOUTS of the true trajectories (offset if offset_fraction > 0), friction on or off."""
-    preds = arm_predictions(Dataset(dataset_root), config.split, offset_fraction, seed)
+    preds = arm_predictions(Dataset(dataset_root), config.split, offset_fraction, seed, config.max_assemblies)
     return simulate_table(preds, dataset_root, out, config.with_(friction_override=bool(friction)))
 
 
@@ -132,12 +137,15 @@ def replay_metrics(gts: list[GroundTruth], rollouts: pd.DataFrame, path: str, cf
     return metric_rows(results, cfg, variants[0], rollouts.setting.iloc[0], seed)
 
 
-def friction_table(dataset_root: str | Path, arm_paths: dict[str, str], cfg: MetricsConfig, seed: int) -> pd.DataFrame:
-    """(metric, value, n) rows of the friction ablation from the ROLLOUTS of each arm (``ARMS``)."""
+def friction_table(dataset_root: str | Path, arm_paths: dict[str, str], cfg: MetricsConfig, seed: int,
+                   sim_cfg: SimConfig | None = None) -> pd.DataFrame:
+    """(metric, value, n) rows of the friction ablation from the ROLLOUTS of each arm (``ARMS``),
+    over the assemblies the arms replayed (the subset of ``sim_cfg.max_assemblies``, if any)."""
     missing = [a for a in ARMS if a not in arm_paths]
     if missing:
         raise ValueError(f"friction table: no rollouts for arms {missing}")
-    gts = ground_truth(Dataset(dataset_root), cfg.split)
+    dataset = Dataset(dataset_root)
+    gts = in_subset(ground_truth(dataset, cfg.split), simulated_subset(dataset, sim_cfg or SimConfig(), seed))
     arms = {}
     for arm in ARMS:
         rollouts = schema.read_table(arm_paths[arm], schema.ROLLOUTS)
@@ -158,8 +166,8 @@ def run_simulate_arm(args) -> int:
 
 
 def run_friction_table(args) -> int:
-    _, _, mcfg, _, seed = _setup(args)
-    table = friction_table(args.dataset, {arm: getattr(args, arm) for arm in ARMS}, mcfg, seed)
+    _, sim_cfg, mcfg, _, seed = _setup(args)
+    table = friction_table(args.dataset, {arm: getattr(args, arm) for arm in ARMS}, mcfg, seed, sim_cfg)
     schema.write_table(table, args.out, EXPERIMENT_METRICS)
     log.info("friction ablation:\n%s", table.to_string(index=False))
     return 0
@@ -193,10 +201,12 @@ def postprocess_table(dataset_root: str | Path, predictions: pd.DataFrame, varia
     Before: the evaluate stage's static metrics of the predictions. After: the
     same with every predicted final pose (k = T-1) replaced by its
     post-processed pose. A part moved by the post-processing when its points
-    shift by more than `moved_tolerance` normalised units on average.
+    shift by more than `moved_tolerance` normalised units on average. Both over
+    the simulated subset when ``sim_cfg.max_assemblies`` > 0 (it runs Newton on
+    every assembly, as the simulate stage does).
     """
     dataset = Dataset(dataset_root)
-    gts = ground_truth(dataset, cfg.split)
+    gts = in_subset(ground_truth(dataset, cfg.split), simulated_subset(dataset, sim_cfg, seed))
     pred = predictions[(predictions.variant == variant) & (predictions.setting == setting)]
     if pred.empty:
         raise ValueError(f"{predictions_path}: no predictions of {variant}/{setting}; run the predict stage for it")

@@ -7,6 +7,11 @@ predicted at this step follows its predicted trajectory (see
 collide with, so its executed trajectory is its commanded one and it is not
 simulated.
 
+With ``sim.max_assemblies`` > 0 both stages simulate only a fixed, seeded subset
+of that many assemblies of ``sim.split`` (``sim.config.simulated_ids``), the same
+for every variant and setting; the evaluate stage scores the simulated metrics
+over it.
+
 Resumable: assemblies are processed in chunks of ``sim.chunk_assemblies``;
 each chunk's rows are cached as ``<out>.chunks/<index>_<digest>.parquet``,
 where the digest covers the chunk's input rows and the sim config, so a rerun
@@ -34,7 +39,7 @@ from ..config import code_digest, load_config
 from ..logs import log_to
 from ..io import schema
 from ..io.dataset import Dataset
-from ..sim.config import SimConfig
+from ..sim.config import SimConfig, simulated_ids
 from ..sim.rollout import RolloutResult, RolloutTask, rollout_batch
 
 log = logging.getLogger(__name__)
@@ -59,22 +64,38 @@ def register(subparsers) -> None:
     g.set_defaults(func=run_simulate_gt)
 
 
-def _sim_config(value: str) -> SimConfig:
-    return SimConfig.from_dict(load_config(value).get("sim"))
+def _sim_config(value: str) -> tuple[SimConfig, int]:
+    config = load_config(value)
+    return SimConfig.from_dict(config.get("sim")), int(config.get("seed", 0))
 
 
 # ---------------------------------------------------------------- tasks
 
 
-def gt_predictions(dataset: Dataset, split: str | None) -> pd.DataFrame:
-    """The dataset's true trajectories as a PREDICTIONS-shaped frame (ground_truth / gt_order)."""
-    ids = set(dataset.ids(split))
-    if not ids:
+def gt_predictions(dataset: Dataset, split: str | None, max_assemblies: int = 0, seed: int = 0) -> pd.DataFrame:
+    """The dataset's true trajectories as a PREDICTIONS-shaped frame (ground_truth / gt_order).
+
+    Those of every assembly of `split`, or of the seeded subset ``simulated_ids`` picks when
+    max_assemblies > 0.
+    """
+    if not dataset.ids(split):
         raise ValueError(f"{dataset.root}: no assemblies in split {split!r}; set sim.split")
+    ids = set(simulated_ids(dataset, SimConfig(split=split, max_assemblies=max_assemblies), seed))
     traj = dataset.trajectories[dataset.trajectories.assembly_id.isin(ids)].copy()
     traj.insert(0, "setting", "gt_order")
     traj.insert(0, "variant", "ground_truth")
     return traj[schema.PREDICTIONS.names]
+
+
+def subset_predictions(predictions: pd.DataFrame, dataset: Dataset, config: SimConfig, seed: int) -> pd.DataFrame:
+    """The prediction rows to simulate: all of them, or with sim.max_assemblies > 0 those of the
+    seeded subset of sim.split (``simulated_ids``), the same for every variant and setting."""
+    if config.max_assemblies == 0:
+        return predictions
+    keep = simulated_ids(dataset, config, seed)
+    log.info("simulating a seeded subset of %d of the %d assemblies of split %r (sim.max_assemblies): %s",
+             len(keep), len(dataset.ids(config.split)), config.split, keep)
+    return predictions[predictions.assembly_id.isin(keep)]
 
 
 def assembly_tasks(rows: pd.DataFrame, dataset: Dataset):
@@ -213,17 +234,22 @@ def simulate_table(predictions: pd.DataFrame, dataset_root: str | Path, out: str
 
 def run_simulate(args) -> None:
     log_to(args.log)
-    config = _sim_config(args.config)
+    config, seed = _sim_config(args.config)
     predictions = schema.read_table(args.predictions, schema.PREDICTIONS)
     if args.setting:
         predictions = predictions[predictions.setting == args.setting]
     if predictions.empty:
         raise ValueError(f"{args.predictions}: no predictions{' for setting ' + args.setting if args.setting else ''}; "
                          "rebuild it with the predict stage")
+    predictions = subset_predictions(predictions, Dataset(args.dataset), config, seed)
+    if predictions.empty:
+        raise ValueError(f"{args.predictions}: no predictions of the {config.max_assemblies} assemblies of split "
+                         f"{config.split!r} chosen by sim.max_assemblies; predict that split")
     simulate_table(predictions, args.dataset, args.out, config)
 
 
 def run_simulate_gt(args) -> None:
     log_to(args.log)
-    config = _sim_config(args.config)
-    simulate_table(gt_predictions(Dataset(args.dataset), config.split), args.dataset, args.out, config)
+    config, seed = _sim_config(args.config)
+    preds = gt_predictions(Dataset(args.dataset), config.split, config.max_assemblies, seed)
+    simulate_table(preds, args.dataset, args.out, config)
