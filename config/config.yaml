@@ -1,4 +1,4 @@
-# Default scale: the whole paper, small, on 2 CPU cores (under an hour).
+# Default scale: the whole paper, small, on 2 CPU cores (the aim is an hour; README says what was measured).
 # Every key is described in workflow/schemas/config.schema.yaml.
 name: default
 seed: 0
@@ -84,7 +84,7 @@ sim:
   batch_size: 16
   split: test
   max_assemblies: 8     # simulate a seeded 8 of the 30 test assemblies (every variant x setting on all 30 does not fit 2 cores); static metrics use all 30
-  chunk_assemblies: 1   # one per chunk: the two workers stay busy on the 6 test assemblies
+  chunk_assemblies: 1   # one per chunk: the two workers stay busy on the simulated test assemblies
   workers: 2
 
 sim_experiments:      # friction ablation and physics post-processing (appendix)
