@@ -9,8 +9,14 @@ import torch
 import torch.distributed as dist
 import torch.multiprocessing as mp
 
-from assemblybench.distributed import (Context, DistributedConfig, SyncedBatchNorm1d, convert_batch_norm,
-                                       micro_batches, set_batch_norm_sync)
+from assemblybench.distributed import (
+    Context,
+    DistributedConfig,
+    SyncedBatchNorm1d,
+    convert_batch_norm,
+    micro_batches,
+    set_batch_norm_sync,
+)
 from assemblybench.models.config import ModelConfig, TrainConfig, Variant
 from assemblybench.models.losses import total_loss, trajectory_losses
 from assemblybench.train import fit, weighted_terms

@@ -7,7 +7,13 @@ import pytest
 import torch
 
 from assemblybench.features.diagrams import choose_masked_steps, difference_images
-from assemblybench.features.mobilenet import IMAGENET_MEAN, IMAGENET_STD, MobileNetV2, default_weights_path, load_mobilenet_v2
+from assemblybench.features.mobilenet import (
+    IMAGENET_MEAN,
+    IMAGENET_STD,
+    MobileNetV2,
+    default_weights_path,
+    load_mobilenet_v2,
+)
 
 
 @pytest.fixture(scope="module")

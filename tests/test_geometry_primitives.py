@@ -10,8 +10,19 @@ import trimesh
 from assemblybench.geometry.families.base import axis_aligned_rotations
 from assemblybench.geometry.families.drives import retaining_clip
 from assemblybench.geometry.primitives import (
-    cylinder, degenerate_faces, flip_degenerate_faces, helical, hex_prism, involute_profile, lobed_section,
-    place, rotation, to_manifold, to_trimesh, tube, z_to,
+    cylinder,
+    degenerate_faces,
+    flip_degenerate_faces,
+    helical,
+    hex_prism,
+    involute_profile,
+    lobed_section,
+    place,
+    rotation,
+    to_manifold,
+    to_trimesh,
+    tube,
+    z_to,
 )
 
 

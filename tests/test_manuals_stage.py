@@ -94,9 +94,9 @@ def real_dataset(tmp_path_factory, real_assemblies):
     return write_dataset(tmp_path_factory.mktemp("dataset"), real_examples(real_assemblies))
 
 
+from assemblybench.cli import main  # noqa: E402
 from assemblybench.manuals.build import build_manuals, read_segmentation  # noqa: E402
 from assemblybench.manuals.config import ManualsConfig  # noqa: E402
-from assemblybench.cli import main  # noqa: E402
 
 
 def bad_input_assembly() -> dict:

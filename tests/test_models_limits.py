@@ -2,8 +2,8 @@
 
 import logging
 
-import pytest
 import numpy as np
+import pytest
 import torch
 
 import assemblybench.train as train_mod

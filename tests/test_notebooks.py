@@ -7,6 +7,7 @@ from pathlib import Path
 import nbformat
 import pytest
 from nbclient import NotebookClient
+
 from test_report_fixtures import write_results
 
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"

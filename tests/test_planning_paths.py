@@ -96,8 +96,9 @@ def test_trajectory_config_from_dict():
 
 
 def test_config_files_mirror_the_dataclasses():
-    import yaml
     from pathlib import Path
+
+    import yaml
 
     from assemblybench.planning import PlannerConfig
 

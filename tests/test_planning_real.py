@@ -10,7 +10,6 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from assemblybench.planning import CATEGORIES, PlannerConfig, plan_assembly
-
 from conftest import REAL_ASSEMBLIES as REAL
 
 

@@ -10,7 +10,6 @@ import pytest
 from assemblybench.cli import main
 from assemblybench.io import schema
 from assemblybench.report.readme import BEGIN, END, MarkersMissing, update_readme
-
 from test_report_fixtures import write_dataset
 
 README = f"""# Project

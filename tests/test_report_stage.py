@@ -6,11 +6,11 @@ import re
 
 import pandas as pd
 import pytest
-from test_report_fixtures import full_metrics, write_results
 
 from assemblybench.cli import main
 from assemblybench.report import figures
 from assemblybench.report.names import FIGURES, TABLES
+from test_report_fixtures import full_metrics, write_results
 
 
 @pytest.fixture(scope="module")

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import pandas as pd
 import pytest
-from test_report_fixtures import full_metrics, metrics_frame
 
 from assemblybench.report import paper_numbers as paper
 from assemblybench.report import result_tables as rt
 from assemblybench.report.results import bin_labels, display_value
+from test_report_fixtures import full_metrics, metrics_frame
 
 
 def _cell(table, column, **where):

@@ -11,7 +11,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-from conftest import default_config
 
 from assemblybench.config import dataclass_from
 from assemblybench.dataset import DatasetConfig, Source, build_one
@@ -20,6 +19,7 @@ from assemblybench.planning import PlannerConfig, TrajectoryConfig
 from assemblybench.sim.config import SimConfig
 from assemblybench.sim.rollout import RolloutTask, rollout_batch
 from assemblybench.sim.scenes import final_error
+from conftest import default_config
 
 pytestmark = pytest.mark.slow
 CONFIG = default_config()

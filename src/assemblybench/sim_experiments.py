@@ -26,7 +26,6 @@ the static PA / SR are measured before and after.
 from __future__ import annotations
 
 import zlib
-
 from dataclasses import dataclass
 
 import numpy as np

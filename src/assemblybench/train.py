@@ -33,8 +33,8 @@ from tqdm import tqdm
 from . import distributed
 from .distributed import SINGLE, Context
 from .io import schema
-from .models.config import ModelConfig, TrainConfig, Variant
 from .models.batches import PaddedSplit
+from .models.config import ModelConfig, TrainConfig, Variant
 from .models.losses import LossWeights, match_targets, total_loss, trajectory_losses
 from .models.order import OrderModel
 from .models.trajectory import TrajectoryModel

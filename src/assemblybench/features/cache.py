@@ -19,7 +19,6 @@ assembly whose cache file exists with the same encoder settings is skipped.
 from __future__ import annotations
 
 import hashlib
-
 import logging
 import zlib
 from dataclasses import asdict, dataclass, field

@@ -28,7 +28,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..geometry.transforms import apply_pose, quat_multiply, quat_normalize, quat_to_matrix
-from .cameras import Camera, UP_AXES
+from .cameras import UP_AXES, Camera
 
 
 @dataclass

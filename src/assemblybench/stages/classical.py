@@ -17,9 +17,9 @@ from tqdm import tqdm
 
 from ..baselines.classical import ClassicalConfig, evaluate_classical
 from ..config import load_config
-from ..logs import log_to
 from ..io import schema
 from ..io.dataset import Dataset
+from ..logs import log_to
 
 log = logging.getLogger(__name__)
 

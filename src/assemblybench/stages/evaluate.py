@@ -34,9 +34,9 @@ import pandas as pd
 from tqdm import tqdm
 
 from ..config import dataclass_from, load_config
-from ..logs import log_to
 from ..io import schema
 from ..io.dataset import Dataset
+from ..logs import log_to
 from ..metrics.breakdown import text_effect
 from ..metrics.config import MetricsConfig
 from ..metrics.evaluation import AssemblyResult, GroundTruth, evaluate_assembly, metric_rows

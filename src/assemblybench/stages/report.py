@@ -22,10 +22,18 @@ import logging
 from pathlib import Path
 
 from ..config import dataclass_from, load_config
-from ..logs import log_to
 from ..io.dataset import Dataset
-from ..report.build import (ReportConfig, ReportInputs, qualitative_assemblies, qualitative_poses, variant_names, write_figures,
-                            write_report_page, write_result_tables)
+from ..logs import log_to
+from ..report.build import (
+    ReportConfig,
+    ReportInputs,
+    qualitative_assemblies,
+    qualitative_poses,
+    variant_names,
+    write_figures,
+    write_report_page,
+    write_result_tables,
+)
 
 log = logging.getLogger(__name__)
 PARTS = ("tables", "figures", "page")

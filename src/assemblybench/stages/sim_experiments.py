@@ -28,9 +28,9 @@ import pandas as pd
 from tqdm import tqdm
 
 from ..config import dataclass_from, load_config
-from ..logs import log_to
 from ..io import schema
 from ..io.dataset import Dataset
+from ..logs import log_to
 from ..metrics.config import MetricsConfig
 from ..metrics.evaluation import GroundTruth, evaluate_assembly, metric_rows
 from ..metrics.units import place

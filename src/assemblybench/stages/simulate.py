@@ -36,9 +36,9 @@ import pandas as pd
 from tqdm import tqdm
 
 from ..config import code_digest, load_config
-from ..logs import log_to
 from ..io import schema
 from ..io.dataset import Dataset
+from ..logs import log_to
 from ..sim.config import SimConfig, simulated_ids
 from ..sim.rollout import RolloutResult, RolloutTask, rollout_batch
 

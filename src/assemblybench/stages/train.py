@@ -7,9 +7,9 @@ from __future__ import annotations
 
 import logging
 
+from ..distributed import DistributedConfig, session
 from ..io.dataset import Dataset
 from ..models.config import ModelConfig, TrainConfig, load_variant
-from ..distributed import DistributedConfig, session
 from ..models.data import load_samples, nested_subset
 from ..train import fit, resolve_device
 from ._common_ml import add_common, read_config, set_threads, setup_logging

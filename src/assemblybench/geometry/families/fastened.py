@@ -12,7 +12,16 @@ import math
 import numpy as np
 
 from ..primitives import (
-    EPS, box, cap_screw, cylinder, difference, hex_bolt, nut, plate_with_holes, rotation, washer,
+    EPS,
+    box,
+    cap_screw,
+    cylinder,
+    difference,
+    hex_bolt,
+    nut,
+    plate_with_holes,
+    rotation,
+    washer,
 )
 from .base import MM, PartList, clearance, uniform_mm
 

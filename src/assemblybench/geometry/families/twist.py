@@ -15,7 +15,18 @@ import numpy as np
 from manifold3d import JoinType
 
 from ..primitives import (
-    EPS, box, cylinder, difference, helical, hex_prism, lobed_section, place, rotation, sector, union, washer,
+    EPS,
+    box,
+    cylinder,
+    difference,
+    helical,
+    hex_prism,
+    lobed_section,
+    place,
+    rotation,
+    sector,
+    union,
+    washer,
 )
 from .base import MM, PartList, clearance, uniform_mm
 
