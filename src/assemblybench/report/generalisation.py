@@ -86,6 +86,7 @@ def scaling_figure(table: pd.DataFrame, baselines: dict[str, float], path_stem: 
     """Test PA (with its interval) and SCD against the number of training assemblies, log x;
     the sanity baselines' test PA as horizontal lines. Writes <stem>.png and .pdf."""
     import matplotlib
+    import matplotlib.ticker
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -98,8 +99,11 @@ def scaling_figure(table: pd.DataFrame, baselines: dict[str, float], path_stem: 
         ax_scd.plot(rows.n_train, 1e3 * rows.scd, marker="o", label=variant, color=line.get_color())
     for (name, pa), style in zip(sorted(baselines.items()), ("--", ":", "-.")):
         ax_pa.axhline(100 * pa, color="grey", linestyle=style, label=f"{name} (no model)")
+    sizes = sorted(table.n_train.unique())
     for ax, label in ((ax_pa, "test PA (%), GT order"), (ax_scd, "test SCD (1e-3), GT order")):
         ax.set_xscale("log")
+        ax.set_xticks(sizes, [str(n) for n in sizes])  # the sizes run, not powers of ten
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_xlabel("training assemblies")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
