@@ -51,16 +51,31 @@ def detect_format(folder: str | Path) -> str:
 
 
 def _load_obj(path: Path) -> trimesh.Trimesh:
+    """The file's triangles with its own vertex indexing: nothing is welded or dropped.
+
+    trimesh's processing merges vertices closer than 1e-8 *file units*, which joins
+    coincident but distinct vertices of closed meshes (making them non-manifold) and
+    collapses meshes stored in small units. Only where the file as read is open
+    (texture or normal seams make trimesh split a vertex into copies of one
+    position) are exactly equal positions merged.
+    """
     try:
-        loaded = trimesh.load(path, force="mesh", process=True)
+        loaded = trimesh.load(path, force="mesh", process=False)
     except Exception as exc:  # trimesh raises many kinds on broken files
         raise AssemblyInputError(f"{path}: cannot be read as a mesh ({exc}); re-export it as a triangle OBJ") from exc
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         raise AssemblyInputError(f"{path}: contains no triangles; re-export it as a triangle OBJ")
-    # texture seams split vertices; geometry only needs positions
-    loaded = trimesh.Trimesh(loaded.vertices, loaded.faces, process=True)
-    loaded.merge_vertices(merge_tex=True, merge_norm=True)
-    return loaded
+    mesh = trimesh.Trimesh(np.asarray(loaded.vertices, float), np.asarray(loaded.faces), process=False)
+    mesh.remove_unreferenced_vertices()
+    if not mesh.is_watertight:
+        mesh = _merge_equal_vertices(mesh)
+    return mesh
+
+
+def _merge_equal_vertices(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
+    """The mesh with bit-identical vertex positions joined (no tolerance, so no unit dependence)."""
+    unique, inverse = np.unique(mesh.vertices, axis=0, return_inverse=True)
+    return trimesh.Trimesh(unique, inverse.reshape(-1)[mesh.faces], process=False)
 
 
 def _part_id(path: Path, fmt: str) -> str:

@@ -25,9 +25,18 @@ def to_manifold(mesh: trimesh.Trimesh) -> manifold3d.Manifold:
 
 
 def mesh_problems(mesh: trimesh.Trimesh) -> list[str]:
-    """Reasons a part mesh cannot be used (empty list when it is sound)."""
+    """Reasons a part mesh cannot be used (empty list when it is sound).
+
+    Zero-area (collinear) triangles are accepted in a closed solid of positive
+    volume: CAD tessellations need them to keep the surface closed where edges
+    of different lengths meet, and they bound no volume. Elsewhere they are
+    named beside the defect that rejects the mesh.
+    """
     if len(mesh.faces) == 0:
         return ["mesh has no triangles"]
+    bad = ~np.isfinite(np.asarray(mesh.vertices, float)).all(axis=1)
+    if bad.any():  # every other test below would be meaningless
+        return [f"{int(bad.sum())} vertices with non-finite (NaN or inf) coordinates; fix or remove them"]
     problems = []
     if np.any(np.ptp(mesh.vertices, axis=0) <= 0):
         problems.append("mesh is flat (zero extent along an axis)")
@@ -35,8 +44,9 @@ def mesh_problems(mesh: trimesh.Trimesh) -> list[str]:
         problems.append("mesh is not watertight (open or non-manifold edges); repair or re-export it closed")
     elif mesh.volume <= 0:
         problems.append("mesh has non-positive volume (inverted faces); fix the winding")
-    if np.any(mesh.area_faces <= 0):
-        problems.append(f"{int(np.sum(mesh.area_faces <= 0))} degenerate (zero-area) triangles")
+    n_degenerate = int(np.sum(mesh.area_faces <= 0))
+    if n_degenerate and problems:
+        problems.append(f"{n_degenerate} degenerate (zero-area) triangles")
     return problems
 
 
