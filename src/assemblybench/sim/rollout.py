@@ -49,6 +49,13 @@ are unchanged (only the integration is finer), and a rollout's substep count
 depends only on its own trajectory, so a world gives the same result alone or
 in a batch.
 
+Plausible motion: an interval that commands some vertex of the moving part to
+move more than ``MAX_INTERVAL_MOTION`` (2) times the assembly's longest side is
+not a motion an assembly step can mean (a planner path covers its whole exit in
+T - 1 intervals); such a step is not simulated but recorded as failed, like a
+NaN or zero-quaternion prediction. This also caps the substeps: at most
+``max_substep_factor`` (17 with the defaults) times ``substeps`` per interval.
+
 Blow-ups (non-finite pose, a pose far outside the scene, or an interval's
 motion far beyond what was commanded) end the rollout: the remaining poses
 repeat the last finite one and ``blown_up`` is set with the reason.
@@ -126,13 +133,27 @@ def vertex_motion(points: np.ndarray, trajectory: np.ndarray) -> np.ndarray:
     return np.linalg.norm(world[1:] - world[:-1], axis=-1).max(axis=1)
 
 
+# largest plausible vertex motion in one interval, in assembly lengths (longest sides); module docstring
+MAX_INTERVAL_MOTION = 2.0
+
+
+def max_substep_factor(config: SimConfig) -> int:
+    """Largest substep multiple: what an interval of the largest plausible motion needs."""
+    limit = MAX_INTERVAL_MOTION * config.unit_length
+    return max(1, int(np.ceil(limit / (config.substeps * config.max_substep_motion))))
+
+
 def substeps_for(points_sim: np.ndarray, trajectory_sim: np.ndarray, config: SimConfig) -> int:
-    """Smallest multiple of ``config.substeps`` keeping per-substep vertex motion under the limit."""
+    """Smallest multiple of ``config.substeps`` keeping per-substep vertex motion under the limit,
+    capped at ``max_substep_factor`` (faster steps are failed by `_prepare` before they get here)."""
     if len(trajectory_sim) < 2:
         return config.substeps
+    cap = max_substep_factor(config)
     worst = float(vertex_motion(points_sim, trajectory_sim).max())
+    if not np.isfinite(worst):
+        return config.substeps * cap
     factor = max(1, int(np.ceil(worst / (config.substeps * config.max_substep_motion))))
-    return config.substeps * factor
+    return config.substeps * min(factor, cap)
 
 
 def _to_newton_transform(pose: np.ndarray):
@@ -265,10 +286,20 @@ def _prepare(task: RolloutTask, config: SimConfig) -> dict:
     if not (np.isfinite(task.scale) and task.scale > 0):
         return {"error": f"assembly scale {task.scale} is not positive"}
     factor = config.unit_length * task.scale
-    traj_sim = scaled_pose(traj, factor)
+    with np.errstate(over="ignore"):
+        traj_sim = scaled_pose(traj, factor)
     traj_sim[:, :4] = quat_normalize(traj_sim[:, :4])
+    if not np.all(np.isfinite(traj_sim)):  # finite in metres, overflows once scaled (1e308 m)
+        return {"error": "predicted motion beyond a plausible range (the poses overflow in simulation units)"}
     moving = collision_mesh(task.moving_mesh, config.max_triangles, config.max_decimation_error)
     verts_sim = moving.vertices * factor
+    with np.errstate(over="ignore", invalid="ignore"):
+        commanded = vertex_motion(verts_sim, traj_sim) if len(traj) > 1 else np.zeros(0)
+        implausible = ~(commanded <= MAX_INTERVAL_MOTION * config.unit_length)  # NaN and inf included
+    if implausible.any():
+        k = int(np.flatnonzero(implausible)[0])
+        return {"error": f"predicted motion beyond a plausible range: interval {k} moves the part "
+                         f"{commanded[k] / config.unit_length:.3g} assembly lengths (at most {MAX_INTERVAL_MOTION:g})"}
     # the scene's extent, for the "far outside" test
     pts = [verts_sim @ pose_to_matrix(p)[:3, :3].T + p[4:] for p in traj_sim[[0, -1]]]
     for mesh, pose in zip(task.fixed_meshes, np.asarray(task.fixed_poses, float)):
@@ -286,7 +317,7 @@ def _prepare(task: RolloutTask, config: SimConfig) -> dict:
         "T": len(traj),
         "substeps": substeps_for(verts_sim, traj_sim, config),
         "verts_sim": verts_sim,
-        "commanded_motion": vertex_motion(verts_sim, traj_sim) if len(traj) > 1 else np.zeros(0),
+        "commanded_motion": commanded,
         "scene_centre": centre,
         "scene_size": size,
         "part_size": part_size,
