@@ -4,6 +4,10 @@
 
 squared Euclidean distances, a mean over each cloud, the two directions summed.
 Nearest neighbours come from scipy's cKDTree.
+
+A pose is missing when it has a non-finite value or a quaternion too short to
+normalise (norm below ``MIN_QUAT_NORM``, the simulator's zero-quaternion test):
+it has no rotation, so it is scored like a NaN pose (see `missing_poses`).
 """
 
 from __future__ import annotations
@@ -12,6 +16,22 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..geometry.transforms import quat_to_matrix
+
+MIN_QUAT_NORM = 1e-6
+
+
+def missing_poses(poses: np.ndarray) -> np.ndarray:
+    """(...,) bool: which of the (..., 7) poses are unusable (non-finite, or a zero quaternion)."""
+    poses = np.asarray(poses, float)
+    with np.errstate(invalid="ignore", over="ignore"):
+        return ~np.isfinite(poses).all(axis=-1) | ~(np.linalg.norm(poses[..., :4], axis=-1) >= MIN_QUAT_NORM)
+
+
+def as_missing(poses: np.ndarray) -> np.ndarray:
+    """A copy of `poses` with every missing pose (`missing_poses`) set to NaN."""
+    out = np.array(poses, float, copy=True)
+    out[missing_poses(out)] = np.nan
+    return out
 
 
 def chamfer_distance(x: np.ndarray, y: np.ndarray) -> float:
@@ -33,14 +53,14 @@ def relative_pose_chamfer(points: np.ndarray, poses_a: np.ndarray, poses_b: np.n
     points (P, 3); poses_a, poses_b (K, 7) -> (K,). Chamfer is unchanged by a
     rigid motion applied to both clouds, so with A = b^-1 a,
     CD = mean_p d(A p, P)^2 + mean_p d(A^-1 p, P)^2, and one k-d tree of P
-    serves every pose pair. A NaN pose gives +inf.
+    serves every pose pair. A missing pose (NaN, inf, zero quaternion) gives +inf.
     """
     points = np.asarray(points, float)
     poses_a = np.atleast_2d(np.asarray(poses_a, float))
     poses_b = np.atleast_2d(np.asarray(poses_b, float))
     tree = cKDTree(points) if tree is None else tree
     out = np.full(len(poses_a), np.inf)
-    ok = np.isfinite(poses_a).all(axis=1) & np.isfinite(poses_b).all(axis=1)
+    ok = ~missing_poses(poses_a) & ~missing_poses(poses_b)
     if not ok.any():
         return out
     Ra = quat_to_matrix(poses_a[ok, :4])

@@ -1,7 +1,8 @@
 """Final-pose metrics: SCD, per-part chamfer with identical-part matching, PA, SR.
 
 All inputs are in normalised units (see ``units``); points (N, P, 3) canonical,
-poses (N, 7). A NaN pose marks a part with no prediction (or a failed rollout).
+poses (N, 7). A NaN pose marks a part with no prediction (or a failed rollout);
+a pose with inf or a zero quaternion counts as missing too (``chamfer.missing_poses``).
 
 - SCD = CD(union_i place(P_i, pred_i), union_i place(P_i, gt_i)): chamfer of the
   whole assembled shape; parts without a prediction are absent from the
@@ -20,12 +21,13 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from .chamfer import chamfer_distance, relative_pose_chamfer
+from .chamfer import as_missing, chamfer_distance, relative_pose_chamfer
 from .units import place
 
 
 def shape_chamfer(points: np.ndarray, pred_poses: np.ndarray, gt_poses: np.ndarray) -> float:
     """SCD of one assembly (module docstring)."""
+    pred_poses = as_missing(pred_poses)
     have = np.isfinite(pred_poses).all(axis=1)
     if not have.any():
         return float("nan")
@@ -43,6 +45,7 @@ def match_identical_parts(points: np.ndarray, pred_poses: np.ndarray, gt_poses: 
     scipy's linear_sum_assignment; cd_i is the unclamped chamfer of the pair.
     """
     n = len(points)
+    pred_poses = as_missing(pred_poses)
     group_ids = np.asarray(group_ids)
     cd = np.full(n, np.inf)
     partner = np.arange(n)

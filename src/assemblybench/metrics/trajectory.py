@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .chamfer import chamfer_distance, relative_pose_chamfer
+from .chamfer import as_missing, chamfer_distance, relative_pose_chamfer
 from .units import place
 
 
@@ -31,8 +31,9 @@ def trajectory_chamfers(points: np.ndarray, trajectory: np.ndarray, gt_trajector
     """C (N, T): chamfer of each part against its partner at every time step.
 
     `failed` (N,) bool marks parts whose rollout is unusable (blown up,
-    missing): their row is +inf. NaN poses also give +inf.
+    missing): their row is +inf. Missing poses (NaN, inf, zero quaternion) also give +inf.
     """
+    trajectory = as_missing(trajectory)
     n, T = trajectory.shape[:2]
     if gt_trajectory.shape[:2] != (n, T):
         raise ValueError(f"trajectory shapes differ: {trajectory.shape} vs true {gt_trajectory.shape}")
@@ -63,6 +64,7 @@ def final_chamfer(C: np.ndarray) -> np.ndarray:
 
 
 def translation_errors(trajectory: np.ndarray, gt_trajectory: np.ndarray, partner: np.ndarray | None = None) -> np.ndarray:
-    """e (N, T) = |t_ik - t_(partner i)k|; NaN where a pose is missing."""
+    """e (N, T) = |t_ik - t_(partner i)k|; NaN where a pose is missing (a zero quaternion too)."""
+    trajectory = as_missing(trajectory)
     partner = np.arange(len(trajectory)) if partner is None else np.asarray(partner)
     return np.linalg.norm(trajectory[..., 4:] - gt_trajectory[partner][..., 4:], axis=-1)
