@@ -7,7 +7,7 @@ import torch
 from assemblybench.baselines.sanity import MeanPoseTable, baseline_final_poses, mean_rotation
 from assemblybench.manuals.cameras import manual_frame
 from assemblybench.models.data import Sample
-from assemblybench.predict import predict_baseline
+from assemblybench.models.predict import predict_baseline
 
 T = 3
 

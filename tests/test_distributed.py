@@ -9,7 +9,9 @@ import torch
 import torch.distributed as dist
 import torch.multiprocessing as mp
 
-from assemblybench.distributed import (
+from assemblybench.models.config import ModelConfig, TrainConfig, Variant
+from assemblybench.models.losses import total_loss, trajectory_losses
+from assemblybench.training.distributed import (
     Context,
     DistributedConfig,
     SyncedBatchNorm1d,
@@ -17,9 +19,7 @@ from assemblybench.distributed import (
     micro_batches,
     set_batch_norm_sync,
 )
-from assemblybench.models.config import ModelConfig, TrainConfig, Variant
-from assemblybench.models.losses import total_loss, trajectory_losses
-from assemblybench.train import fit, weighted_terms
+from assemblybench.training.loop import fit, weighted_terms
 
 MODEL = ModelConfig(dim=16, heads=2, order_layers=1, part_layers=1, time_layers=1, pointnet_channels=[8, 8, 8, 16, 32])
 
@@ -165,7 +165,8 @@ def gauge_free(state: dict) -> dict[str, torch.Tensor]:
 @pytest.mark.slow
 @pytest.mark.parametrize("accumulation", [1, 2])
 def test_two_gloo_processes_train_the_weights_of_one(tmp_path, accumulation):
-    from assemblybench.train import collate, load_model
+    from assemblybench.models.checkpoint import load_model
+    from assemblybench.training.loop import collate
 
     torch.set_num_threads(1)
     train_all(tmp_path / "one", accumulation=accumulation)

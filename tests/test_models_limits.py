@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 import torch
 
-import assemblybench.train as train_mod
+import assemblybench.training.loop as train_mod
 from assemblybench.io.dataset import Dataset
 from assemblybench.models import data as data_mod
 from assemblybench.models.config import Variant
-from assemblybench.train import fit
+from assemblybench.training.loop import fit
 from test_features_cache import make_fixture
 from test_models_training import MODEL, config, synthetic
 

@@ -6,10 +6,11 @@ import torch
 
 from assemblybench.metrics.final_pose import match_identical_parts, part_accuracy
 from assemblybench.metrics.units import normalise
+from assemblybench.models.checkpoint import load_model
 from assemblybench.models.config import ModelConfig, TrainConfig, Variant
 from assemblybench.models.data import Sample
-from assemblybench.predict import predict_poses
-from assemblybench.train import fit, load_model
+from assemblybench.models.predict import predict_poses
+from assemblybench.training.loop import fit
 
 T, P, K, C, E = 4, 32, 2, 8, 6
 

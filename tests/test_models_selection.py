@@ -7,7 +7,7 @@ import torch
 from assemblybench.io import schema
 from assemblybench.models.config import Variant
 from assemblybench.models.data import nested_subset
-from assemblybench.train import epochs_of, fit
+from assemblybench.training.loop import epochs_of, fit
 from test_models_training import MODEL, config, synthetic
 
 

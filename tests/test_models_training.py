@@ -4,12 +4,13 @@ import numpy as np
 import pytest
 import torch
 
-import assemblybench.train as train_mod
+import assemblybench.training.loop as train_mod
 from assemblybench.io import schema
+from assemblybench.models.checkpoint import load_model
 from assemblybench.models.config import ModelConfig, TrainConfig, Variant
 from assemblybench.models.data import Sample
-from assemblybench.predict import predict_variant
-from assemblybench.train import fit, load_model
+from assemblybench.models.predict import predict_variant
+from assemblybench.training.loop import fit
 
 MODEL = ModelConfig(dim=16, heads=2, order_layers=1, part_layers=1, time_layers=1, pointnet_channels=[16, 16, 16, 32, 64])
 
@@ -133,8 +134,9 @@ def test_masked_diagrams_and_pose_only_models_train_and_predict(tmp_path, data):
 
 def test_eval_mode_matches_train_mode_after_batch_norm_recalibration(data):
     """Precise BN: eval-mode PointNet features equal train-mode ones on the same full batch."""
+    from assemblybench.models.checkpoint import build_model, model_spec
     from assemblybench.models.data import collate
-    from assemblybench.train import build_model, model_spec, recalibrate_batch_norm
+    from assemblybench.training.loop import recalibrate_batch_norm
 
     train, _ = data
     torch.manual_seed(0)

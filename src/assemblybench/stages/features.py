@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import logging
 
+from ..devices import resolve_device
 from ..features.cache import FeaturesConfig, build_feature_cache
 from ..io.dataset import Dataset
-from ..train import resolve_device
 from ._common_ml import add_common, read_config, set_threads, setup_logging
 
 log = logging.getLogger(__name__)

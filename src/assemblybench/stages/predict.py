@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import logging
 
+from ..devices import torch_device
 from ..io import schema
 from ..io.dataset import Dataset
+from ..models.checkpoint import load_model
 from ..models.config import ModelConfig, TrainConfig, load_variant
 from ..models.data import load_samples
-from ..predict import predict_baseline, predict_variant
-from ..train import load_model, resolve_device
+from ..models.predict import predict_baseline, predict_variant
 from ._common_ml import add_common, read_config, set_threads, setup_logging
 
 log = logging.getLogger(__name__)
@@ -32,7 +33,7 @@ def run_predict(args) -> None:
 def _predict_learned(args, variant, config: dict, seed: int):
     if not (args.order_model and args.trajectory_model):
         raise ValueError(f"variant {variant.name!r} is a learned model: give --order-model and --trajectory-model")
-    device = resolve_device(str(config.get("train", {}).get("device", "auto")))
+    device = torch_device(str(config.get("train", {}).get("device", "auto")))
     order_model, order_spec = load_model(args.order_model, device)
     trajectory_model, traj_spec = load_model(args.trajectory_model, device)
     for spec, path in ((order_spec, args.order_model), (traj_spec, args.trajectory_model)):

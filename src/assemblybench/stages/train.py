@@ -7,11 +7,12 @@ from __future__ import annotations
 
 import logging
 
-from ..distributed import DistributedConfig, session
+from ..devices import torch_device
 from ..io.dataset import Dataset
 from ..models.config import ModelConfig, TrainConfig, load_variant
 from ..models.data import load_samples, nested_subset
-from ..train import fit, resolve_device
+from ..training.distributed import DistributedConfig, session
+from ..training.loop import fit
 from ._common_ml import add_common, read_config, set_threads, setup_logging
 
 log = logging.getLogger(__name__)
@@ -40,7 +41,7 @@ def run_train(args) -> None:
     train = nested_subset(train, train_cfg.n_train, seed)
     val = load_samples(dataset, args.features, "val", train_cfg.n_points, seed, masked, model_cfg.max_parts)
     kinds = ["order", "trajectory"] if args.model == "all" else [args.model]
-    with session(parallel, resolve_device(train_cfg.device)) as (ctx, device):
+    with session(parallel, torch_device(train_cfg.device)) as (ctx, device):
         for kind in kinds:
             path = fit(kind, variant, model_cfg, train_cfg, train, val, args.out, ctx=ctx,
                        accumulation=parallel.accumulation, device=device)

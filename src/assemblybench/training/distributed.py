@@ -30,7 +30,7 @@ from __future__ import annotations
 import logging
 import os
 from contextlib import contextmanager
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -51,11 +51,9 @@ class DistributedConfig:
 
     @classmethod
     def from_dict(cls, d: dict | None) -> "DistributedConfig":
-        d = dict(d or {})
-        unknown = sorted(set(d) - {f.name for f in fields(cls)})
-        if unknown:
-            raise ValueError(f"train.distributed: unknown keys {unknown}; known: {[f.name for f in fields(cls)]}")
-        cfg = cls(**d)
+        from ..config.builder import build
+
+        cfg = build(cls, d, "train.distributed")
         if cfg.backend not in ("auto", "nccl", "gloo"):
             raise ValueError(f"train.distributed.backend = {cfg.backend!r}; use auto, nccl or gloo")
         if cfg.nproc < 1 or cfg.accumulation < 1:

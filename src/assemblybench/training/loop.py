@@ -8,7 +8,7 @@ The trajectory model always sees the ground-truth order (Pi = identity, since
 samples are stored in step order). Each split is padded once
 (``models/batches.py``); a batch is an index into it.
 
-Under torchrun the same loop runs data-parallel (``distributed.py``): each
+Under torchrun the same loop runs data-parallel (``training/distributed.py``): each
 optimiser step's batch is dealt to the ranks, batch norm is synced, and only
 rank 0 writes checkpoints, curves and the progress bar.
 """
@@ -20,7 +20,6 @@ import math
 import os
 import random
 from contextlib import nullcontext
-from dataclasses import asdict
 from pathlib import Path
 from typing import TYPE_CHECKING, Callable
 
@@ -30,17 +29,19 @@ import torch
 from torch.nn.parallel import DistributedDataParallel
 from tqdm import tqdm
 
+from ..devices import torch_device
+from ..io import schema
+from ..models.batches import PaddedSplit
+from ..models.checkpoint import build_model, model_spec
+from ..models.config import ModelConfig, TrainConfig, Variant
+from ..models.losses import LossWeights, match_targets, total_loss, trajectory_losses
+from ..models.order import OrderModel
+from ..models.trajectory import TrajectoryModel
 from . import distributed
 from .distributed import SINGLE, Context
-from .io import schema
-from .models.batches import PaddedSplit
-from .models.config import ModelConfig, TrainConfig, Variant
-from .models.losses import LossWeights, match_targets, total_loss, trajectory_losses
-from .models.order import OrderModel
-from .models.trajectory import TrajectoryModel
 
 if TYPE_CHECKING:
-    from .models.data import Sample
+    from ..models.data import Sample
 
 log = logging.getLogger(__name__)
 
@@ -51,7 +52,7 @@ ASSEMBLY_MEAN_TERMS = frozenset({"L_P"})
 def collate(samples: list[Sample], device: str | torch.device = "cpu") -> dict[str, torch.Tensor]:
     """``models.data.collate``, imported on first use: that module pulls in the dataset
     readers (trimesh), which the training steps themselves do not need."""
-    from .models import data
+    from ..models import data
 
     return data.collate(samples, device)
 
@@ -59,14 +60,6 @@ def collate(samples: list[Sample], device: str | torch.device = "cpu") -> dict[s
 def padded(samples: list[Sample] | PaddedSplit, device) -> PaddedSplit:
     """`samples` padded once (``models/batches.py``), so that no pass over them collates again."""
     return samples if isinstance(samples, PaddedSplit) else PaddedSplit.of(samples, device)
-
-
-def resolve_device(name: str) -> torch.device:
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if name.startswith("cuda") and not torch.cuda.is_available():
-        raise RuntimeError(f"train.device = {name} but CUDA is not available; use auto or cpu")
-    return torch.device(name)
 
 
 def seed_everything(seed: int, device: torch.device) -> None:
@@ -79,39 +72,6 @@ def seed_everything(seed: int, device: torch.device) -> None:
         os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
         torch.use_deterministic_algorithms(True, warn_only=True)
         torch.backends.cudnn.benchmark = False
-
-
-# ---------------------------------------------------------------- model building
-
-def model_spec(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainConfig, samples: list[Sample]) -> dict:
-    """Everything needed to rebuild a model from its checkpoint."""
-    s = samples[0]
-    return {
-        "kind": kind,
-        "variant": variant.to_dict(),
-        "model": asdict(model_cfg),
-        "train": asdict(train_cfg),
-        "image_dim": int(s.image.shape[-1]),
-        "text_dim": int(s.text.shape[-1]),
-        "n_times": int(s.trajectories.shape[1]) if variant.predict_trajectory else 1,
-    }
-
-
-def build_model(spec: dict) -> torch.nn.Module:
-    v, m, t = Variant(**spec["variant"]), ModelConfig(**spec["model"]), TrainConfig(**spec["train"])
-    if spec["kind"] == "order":
-        return OrderModel(spec["image_dim"], spec["text_dim"], m.dim, m.heads, m.order_layers, v.use_image, v.use_text,
-                          tuple(m.pointnet_channels), m.dropout, kind=v.model,
-                          tau=t.manualpa_tau if v.model == "manualpa" else t.tau, sinkhorn_rounds=t.sinkhorn_rounds)
-    return TrajectoryModel(spec["image_dim"], spec["text_dim"], m.dim, m.heads, m.part_layers, m.time_layers,
-                           spec["n_times"], v.use_image, v.use_text, tuple(m.pointnet_channels), m.dropout)
-
-
-def load_model(path: str | Path, device: str | torch.device = "cpu") -> tuple[torch.nn.Module, dict]:
-    ckpt = torch.load(path, map_location=device, weights_only=False)
-    model = build_model(ckpt["spec"]).to(device)
-    model.load_state_dict(ckpt["model_state"])
-    return model.eval(), ckpt["spec"]
 
 
 # ---------------------------------------------------------------- losses per batch
@@ -288,7 +248,7 @@ def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainCon
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     final_path, last_path, curve_path = out_dir / f"{kind}.pt", out_dir / f"{kind}_last.pt", out_dir / f"{kind}_curve.parquet"
-    device = device or resolve_device(train_cfg.device)
+    device = device or torch_device(train_cfg.device)
     seed_everything(train_cfg.seed, device)  # the same seed on every rank: identical initial weights
     spec = model_spec(kind, variant, model_cfg, train_cfg, train)
     if accumulation > 1:

@@ -25,11 +25,11 @@ import pandas as pd
 import torch
 from tqdm import tqdm
 
-from .baselines.heuristic import heuristic_trajectories
-from .baselines.sanity import MeanPoseTable, baseline_final_poses
-from .io import schema
-from .models.data import Sample, collate, to_world
-from .models.matching import hungarian_order
+from ..baselines.heuristic import heuristic_trajectories
+from ..baselines.sanity import MeanPoseTable, baseline_final_poses
+from ..io import schema
+from .data import Sample, collate, to_world
+from .matching import hungarian_order
 
 log = logging.getLogger(__name__)
 SETTINGS = ("standard", "gt_order")

@@ -1,0 +1,47 @@
+"""A trained model's checkpoint: the spec that rebuilds it, building it, loading it."""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import torch
+
+from .config import ModelConfig, TrainConfig, Variant
+from .order import OrderModel
+from .trajectory import TrajectoryModel
+
+if TYPE_CHECKING:
+    from .data import Sample
+
+
+def model_spec(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainConfig, samples: list[Sample]) -> dict:
+    """Everything needed to rebuild a model from its checkpoint."""
+    s = samples[0]
+    return {
+        "kind": kind,
+        "variant": variant.to_dict(),
+        "model": asdict(model_cfg),
+        "train": asdict(train_cfg),
+        "image_dim": int(s.image.shape[-1]),
+        "text_dim": int(s.text.shape[-1]),
+        "n_times": int(s.trajectories.shape[1]) if variant.predict_trajectory else 1,
+    }
+
+
+def build_model(spec: dict) -> torch.nn.Module:
+    v, m, t = Variant(**spec["variant"]), ModelConfig(**spec["model"]), TrainConfig(**spec["train"])
+    if spec["kind"] == "order":
+        return OrderModel(spec["image_dim"], spec["text_dim"], m.dim, m.heads, m.order_layers, v.use_image, v.use_text,
+                          tuple(m.pointnet_channels), m.dropout, kind=v.model,
+                          tau=t.manualpa_tau if v.model == "manualpa" else t.tau, sinkhorn_rounds=t.sinkhorn_rounds)
+    return TrajectoryModel(spec["image_dim"], spec["text_dim"], m.dim, m.heads, m.part_layers, m.time_layers,
+                           spec["n_times"], v.use_image, v.use_text, tuple(m.pointnet_channels), m.dropout)
+
+
+def load_model(path: str | Path, device: str | torch.device = "cpu") -> tuple[torch.nn.Module, dict]:
+    ckpt = torch.load(path, map_location=device, weights_only=False)
+    model = build_model(ckpt["spec"]).to(device)
+    model.load_state_dict(ckpt["model_state"])
+    return model.eval(), ckpt["spec"]
