@@ -5,9 +5,9 @@ import shutil
 import numpy as np
 import pytest
 
-from assemblybench.dataset import DatasetConfig, build_dataset, list_sources
 from assemblybench.geometry.transforms import apply_pose
 from assemblybench.io import schema
+from assemblybench.io.build import DatasetConfig, build_dataset, list_sources
 from assemblybench.io.dataset import Dataset
 from assemblybench.planning import PlannerConfig, TrajectoryConfig
 

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from assemblybench.config import dataclass_from
-from assemblybench.dataset import DatasetConfig, Source, build_one
+from assemblybench.config import build
 from assemblybench.io import schema
+from assemblybench.io.build import DatasetConfig, Source, build_one
 from assemblybench.planning import PlannerConfig, TrajectoryConfig
 from assemblybench.sim.config import SimConfig
 from assemblybench.sim.rollout import RolloutTask, rollout_batch
@@ -30,7 +30,7 @@ SLIDING_STEPS = [("brackets_on_rail", "brackets_on_rail_00037", 784068100, 4), (
 
 def step_task(family: str, assembly_id: str, seed: int, step: int, out_dir: Path) -> RolloutTask:
     """Generate and plan one assembly, and return its true step `step` with the earlier parts fixed."""
-    cfg = dataclass_from(DatasetConfig, CONFIG["dataset"])
+    cfg = build(DatasetConfig, CONFIG["dataset"], "dataset")
     rows = build_one(Source(assembly_id, seed, family), cfg, PlannerConfig.from_dict(CONFIG["planner"]),
                      TrajectoryConfig.from_dict(CONFIG["trajectory"]), out_dir)
     assert "assembly" in rows, rows["rejects"]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import logging
 
-from ..config import dataclass_from, load_config
+from ..config import build_section, load_config
 from ..logs import log_to
 
 log = logging.getLogger(__name__)
@@ -29,14 +29,11 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..dataset import DatasetConfig, build_dataset
-    from ..planning import PlannerConfig, TrajectoryConfig
+    from ..io.build import build_dataset
 
     log_to(args.log)
     config = load_config(args.config)
-    cfg = dataclass_from(DatasetConfig, config.get("dataset"))
-    planner = PlannerConfig.from_dict(config.get("planner"))
-    trajectory = TrajectoryConfig.from_dict(config.get("trajectory"))
+    cfg, planner, trajectory = (build_section(config, s) for s in ("dataset", "planner", "trajectory"))
     if args.workers:
         cfg.workers = args.workers
     counts = build_dataset(cfg, planner, trajectory, int(config.get("seed", 0)), args.out)

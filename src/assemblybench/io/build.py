@@ -30,16 +30,16 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from .geometry.assembly import Assembly
-from .geometry.frames import to_canonical
-from .geometry.groups import group_identical
-from .geometry.sampling import sample_surface_points
-from .geometry.transforms import matrix_to_pose, pose_to_matrix
-from .io import schema
-from .io.importers import AssemblyInputError, import_folder
-from .io.splits import assign_splits
-from .io.validate import validate_assembly
-from .planning import PlannerConfig, TrajectoryConfig, plan_assembly
+from ..geometry.assembly import Assembly
+from ..geometry.frames import to_canonical
+from ..geometry.groups import group_identical
+from ..geometry.sampling import sample_surface_points
+from ..geometry.transforms import matrix_to_pose, pose_to_matrix
+from ..planning import PlannerConfig, TrajectoryConfig, plan_assembly
+from . import schema
+from .importers import AssemblyInputError, import_folder
+from .splits import assign_splits
+from .validate import validate_assembly
 
 
 @dataclass
@@ -67,7 +67,7 @@ class Source:
 
     def build(self) -> Assembly:
         if self.family is not None:
-            from .geometry.families import generate_assembly
+            from ..geometry.families import generate_assembly
 
             return generate_assembly(self.family, self.seed, self.assembly_id)
         assembly = import_folder(self.path, self.format, self.length_unit)
@@ -77,7 +77,7 @@ class Source:
 
 def list_sources(cfg: DatasetConfig, seed: int) -> list[Source]:
     """Every assembly the config asks for, in a fixed order."""
-    from .geometry.families import FAMILIES, sample_assemblies
+    from ..geometry.families import FAMILIES, sample_assemblies
 
     unknown = sorted((set(cfg.families) | set(cfg.family_weights)) - set(FAMILIES))
     if unknown:
@@ -169,11 +169,11 @@ def build_one(source: Source, cfg: DatasetConfig, planner: PlannerConfig, trajec
 
 def cache_digest(cfg: DatasetConfig, planner: PlannerConfig, trajectory: TrajectoryConfig) -> str:
     """Digest of everything one assembly's result depends on besides its source."""
-    from .config import code_digest
+    from ..config import code_digest
 
     per_assembly = {"n_points": cfg.n_points, "max_overlap": cfg.max_overlap}  # not the count or the mix
     payload = json.dumps([per_assembly, asdict(planner), asdict(trajectory)], sort_keys=True, default=str)
-    return hashlib.sha256((payload + code_digest("geometry", "planning", "io", "dataset")).encode()).hexdigest()[:12]
+    return hashlib.sha256((payload + code_digest("geometry", "planning", "io")).encode()).hexdigest()[:12]
 
 
 def _cached_build(args) -> dict:
