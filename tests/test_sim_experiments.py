@@ -10,8 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from assemblybench.io import schema
-from assemblybench.sim_experiments import (
+from assemblybench.experiments.friction import (
     EXPERIMENT_METRICS,
     friction_rows,
     offset_predictions,
@@ -20,7 +19,8 @@ from assemblybench.sim_experiments import (
     sideways_direction,
     stuck_shares,
 )
-from assemblybench.stages.sim_experiments import mean_point_shift
+from assemblybench.experiments.postprocess import mean_point_shift
+from assemblybench.io import schema
 
 
 def _traj(T=12, lift=(0.0, 0.0, 0.1)):
@@ -142,14 +142,15 @@ CONFIG = {"seed": 0, "sim": {"device": "cpu", "split": None, "chunk_assemblies":
 
 @pytest.mark.slow
 def test_friction_stage_replays_and_scores_every_arm(peg_dataset, tmp_path):
+    from assemblybench.experiments.friction import ARMS
     from assemblybench.stages import sim_experiments as stage
     from assemblybench.stages import simulate
 
     root, _ = peg_dataset
     cfg = json.dumps(CONFIG)
-    paths = {arm: tmp_path / f"{arm}.parquet" for arm in stage.ARMS}
+    paths = {arm: tmp_path / f"{arm}.parquet" for arm in ARMS}
     simulate.run_simulate_gt(argparse.Namespace(dataset=str(root), out=str(paths["no_friction"]), config=cfg, log=None))
-    for arm in stage.ARMS[1:]:
+    for arm in ARMS[1:]:
         stage.run_simulate_arm(argparse.Namespace(dataset=str(root), out=str(paths[arm]), config=cfg, log=None,
                                                   friction=arm.startswith("friction"), offset=arm.endswith("_offset")))
     offset = schema.read_table(paths["friction_offset"], schema.ROLLOUTS)
@@ -163,14 +164,14 @@ def test_friction_stage_replays_and_scores_every_arm(peg_dataset, tmp_path):
     # the straight peg path is collision-free: it goes in with and without friction
     assert values["stuck_share_insertion_no_friction"] == 0.0 and values["stuck_share_insertion_friction"] == 0.0
     assert values["sim_pa_no_friction"] == 1.0 and values["sim_pa_friction"] == 1.0
-    assert all(0.0 <= values[f"stuck_share_{arm}"] <= 1.0 for arm in stage.ARMS)
+    assert all(0.0 <= values[f"stuck_share_{arm}"] <= 1.0 for arm in ARMS)
 
 
 @pytest.mark.slow
 def test_postprocess_pushes_a_peg_out_of_the_block(peg_dataset, tmp_path):
+    from assemblybench.experiments.postprocess import postprocess_table
     from assemblybench.metrics.config import MetricsConfig
     from assemblybench.sim.config import SimConfig
-    from assemblybench.stages.sim_experiments import postprocess_table
 
     root, traj = peg_dataset
     peg = traj["peg"].copy()
@@ -194,7 +195,7 @@ def test_postprocess_pushes_a_peg_out_of_the_block(peg_dataset, tmp_path):
 
 
 def test_bench_scene_of_the_dataset_is_its_insertion_step(peg_dataset):
-    from assemblybench.stages.bench import dataset_bench_scene
+    from assemblybench.bench.rollouts import dataset_bench_scene
 
     root, traj = peg_dataset
     name, task = dataset_bench_scene(str(root), None)

@@ -9,15 +9,14 @@ from dataclasses import asdict
 import numpy as np
 import pandas as pd
 import pytest
-import yaml
 
-from assemblybench.config import SCHEMA_PATH
+from assemblybench.config import schema as config_schema
+from assemblybench.experiments.friction import arm_predictions
 from assemblybench.io import schema
 from assemblybench.io.dataset import Dataset
+from assemblybench.metrics.evaluate import ground_truth, in_subset, simulated_subset
 from assemblybench.sim.config import SimConfig, simulated_ids, subset_ids
-from assemblybench.stages.evaluate import ground_truth, in_subset, simulated_subset
-from assemblybench.stages.sim_experiments import arm_predictions
-from assemblybench.stages.simulate import gt_predictions, subset_predictions
+from assemblybench.sim.tasks import gt_predictions, subset_predictions
 
 IDS = [f"a{i:02d}" for i in range(30)]
 T = 2
@@ -40,7 +39,7 @@ def test_subset_is_deterministic_sorted_and_nested():
 
 
 def test_sim_defaults_agree_with_the_schema():
-    sim = yaml.safe_load(SCHEMA_PATH.read_text())["properties"]["sim"]["properties"]
+    sim = config_schema()["properties"]["sim"]["properties"]
     assert {name: spec["default"] for name, spec in sim.items()} == asdict(SimConfig())
     assert SimConfig().max_assemblies == 0
 

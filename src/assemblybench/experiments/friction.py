@@ -1,4 +1,4 @@
-"""The simulator experiments of the paper's appendix, as array and table functions.
+"""The friction ablation of the paper's appendix, as array and table functions.
 
 Friction ablation ("Physics Simulator Configurations"): the dataset's true
 trajectories are replayed with the paper's ``kf = mu = 0`` and with Newton's
@@ -17,47 +17,29 @@ perpendicular to the part's net translation ``t_{T-1} - t_0`` (any direction
 for a pure rotation), drawn from the seed, the assembly and the step. Parts
 whose approach was a clean line now press sideways against rims and hole
 walls: without friction they slide along them, with friction they may stick.
-
-Physics post-processing ("Physics-aware or physics-in-the-loop?"): every
-predicted final pose is handed to ``sim.postprocess.resolve_interpenetrations`` and
-the static PA / SR are measured before and after.
 """
 
 from __future__ import annotations
 
 import zlib
-from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pyarrow as pa
+from tqdm import tqdm
 
-from .io import schema
+from ..io import schema
+from ..io.dataset import Dataset
+from ..metrics.config import MetricsConfig
+from ..metrics.evaluate import blown_up_parts, ground_truth, in_subset, part_trajectories, simulated_subset
+from ..metrics.evaluation import GroundTruth, evaluate_assembly, metric_rows
+from ..sim.config import SimConfig
+from ..sim.tasks import gt_predictions, simulate_table
+from . import EXPERIMENT_METRICS, aggregate_value
 
 INSERTION_CATEGORIES = ("insertion", "insert+rotate")
-
-# the friction and post-processing tables: one row per statistic; shares in
-# [0, 1] where the name says so (pa, sr, share), which the report shows in %
-EXPERIMENT_METRICS = pa.schema(
-    [
-        pa.field("metric", pa.string(), nullable=False),
-        pa.field("value", pa.float64(), nullable=True),  # NaN: nothing to measure it on
-        pa.field("n", pa.int64(), nullable=False),  # parts or assemblies the value is over
-    ]
-)
-
-
-@dataclass
-class SimExperimentsConfig:
-    """Mirrors ``sim_experiments:`` in config/config.yaml."""
-
-    offset_fraction: float = 0.005  # sideways start offset of the friction variant, share of the assembly size
-    # margin (sim units) of the friction ablation's replays; None: sim.thickness. The paper's 1e-5 by
-    # default: under a negative margin touching faces carry no force, so friction has nothing to act on
-    friction_thickness: float | None = 1.0e-5
-    postprocess_variant: str = "assemblydyno"  # predictions whose final poses are post-processed
-    postprocess_setting: str = "gt_order"
-
+ARMS = ("no_friction", "friction", "no_friction_offset", "friction_offset")
+OFFSET_VARIANT = "ground_truth_offset"
 
 # ---------------------------------------------------------------- offset start
 
@@ -123,15 +105,6 @@ def offset_predictions(predictions: pd.DataFrame, scales: dict[str, float], frac
 # ---------------------------------------------------------------- friction table
 
 
-def aggregate_value(metrics: pd.DataFrame, metric: str) -> float:
-    """The aggregate row (no assembly, part, step, k or category) of one METRICS metric."""
-    rows = metrics[(metrics.metric == metric) & metrics.assembly_id.isna() & metrics.part_id.isna()
-                   & metrics.step.isna() & metrics.k.isna() & metrics.category.isna()]
-    if len(rows) != 1:
-        raise ValueError(f"METRICS rows: expected one aggregate {metric!r} row, found {len(rows)}")
-    return float(rows.value.iloc[0])
-
-
 def stuck_shares(metrics: pd.DataFrame, threshold: float) -> dict[str, tuple[float, int]]:
     """{"insertion": (share, n), "all": (share, n)} of moved true parts ending stuck.
 
@@ -177,40 +150,60 @@ def friction_rows(arms: dict[str, pd.DataFrame], threshold: float) -> pd.DataFra
     return pd.DataFrame(rows, columns=EXPERIMENT_METRICS.names)
 
 
-# ---------------------------------------------------------------- post-processing
+def _scales(dataset: Dataset) -> dict[str, float]:
+    return dict(zip(dataset.assemblies.assembly_id, dataset.assemblies.scale.astype(float)))
 
 
-def postprocess_final_poses(meshes: list, final_poses: np.ndarray, scale: float, config) -> np.ndarray:
-    """(N, 7) final poses after resolving interpenetrations; parts with a NaN pose stay NaN
-    and are left out of the simulation (they have no predicted place)."""
-    from .sim.postprocess import resolve_interpenetrations
-
-    final_poses = np.asarray(final_poses, float)
-    have = np.isfinite(final_poses).all(axis=1)
-    out = np.full_like(final_poses, np.nan)
-    if have.sum() == 0:
-        return out
-    if have.sum() == 1:  # nothing to collide with
-        out[have] = final_poses[have]
-        return out
-    out[have] = resolve_interpenetrations([m for m, h in zip(meshes, have) if h], final_poses[have], config, scale=scale)
-    return out
+# ---------------------------------------------------------------- replays and their table
 
 
-def postprocess_rows(before: pd.DataFrame, after: pd.DataFrame, n_moved_parts: int, mean_shift: float,
-                     n_failed_assemblies: int = 0) -> pd.DataFrame:
-    """(metric, value, n) rows: pa/sr before and after from two METRICS tables (static metrics),
-    the share of parts the post-processing moved, their mean point shift (normalised units) and
-    the share of assemblies whose post-processing blew up (their parts count as wrong after)."""
-    n_asm = int(aggregate_value(before, "n_assemblies"))
-    n_parts = int(aggregate_value(before, "n_parts"))
-    rows = [
-        {"metric": "pa_before", "value": aggregate_value(before, "pa"), "n": n_asm},
-        {"metric": "pa_after", "value": aggregate_value(after, "pa"), "n": n_asm},
-        {"metric": "sr_before", "value": aggregate_value(before, "sr"), "n": n_asm},
-        {"metric": "sr_after", "value": aggregate_value(after, "sr"), "n": n_asm},
-        {"metric": "moved_share", "value": n_moved_parts / n_parts if n_parts else float("nan"), "n": n_parts},
-        {"metric": "mean_shift_moved", "value": mean_shift, "n": n_moved_parts},
-        {"metric": "failed_share", "value": n_failed_assemblies / n_asm if n_asm else float("nan"), "n": n_asm},
-    ]
-    return pd.DataFrame(rows, columns=EXPERIMENT_METRICS.names)
+def arm_predictions(dataset: Dataset, split: str | None, offset_fraction: float, seed: int, max_assemblies: int = 0) -> pd.DataFrame:
+    """The commanded trajectories of a replay: the true ones, or with offset starts if offset_fraction > 0
+    (of the seeded subset of `split` if max_assemblies > 0, as ``simulate-gt``)."""
+    preds = gt_predictions(dataset, split, max_assemblies, seed)
+    if offset_fraction > 0:
+        preds = offset_predictions(preds, _scales(dataset), offset_fraction, seed, OFFSET_VARIANT)
+    return preds
+
+
+def simulate_arm(dataset_root: str | Path, out: str | Path, config: SimConfig, friction: bool,
+                 offset_fraction: float, seed: int) -> pd.DataFrame:
+    """ROLLOUTS of the true trajectories (offset if offset_fraction > 0), friction on or off."""
+    preds = arm_predictions(Dataset(dataset_root), config.split, offset_fraction, seed, config.max_assemblies)
+    return simulate_table(preds, dataset_root, out, config.with_(friction_override=bool(friction)))
+
+
+def replay_metrics(gts: list[GroundTruth], rollouts: pd.DataFrame, path: str, cfg: MetricsConfig, seed: int) -> pd.DataFrame:
+    """METRICS rows of a replay of the true trajectories, exactly as ``evaluate-gt-sim`` scores one.
+
+    The commanded trajectories are the "prediction" (for the offset replay the
+    static metrics therefore compare the true ones with themselves); the
+    simulated metrics compare the executed poses with the true ones.
+    """
+    variants = sorted(rollouts.variant.unique())
+    if len(variants) != 1 or rollouts.setting.nunique() != 1:
+        raise ValueError(f"{path}: expected the rollouts of one replay, found variants {variants}")
+    by_asm = dict(tuple(rollouts.groupby("assembly_id")))
+    results = []
+    for gt in tqdm(gts, desc=f"score {Path(path).stem}", unit="assembly"):
+        rows = by_asm.get(gt.assembly_id)
+        executed, _, _ = part_trajectories(gt, rows, "rollout", path, f"friction-table:{variants[0]}")
+        failed = ~np.isfinite(executed).all(axis=(1, 2)) | blown_up_parts(gt, rows)
+        results.append(evaluate_assembly(gt, gt.trajectories.copy(), None, cfg, executed, failed))
+    return metric_rows(results, cfg, variants[0], rollouts.setting.iloc[0], seed)
+
+
+def friction_table(dataset_root: str | Path, arm_paths: dict[str, str], cfg: MetricsConfig, seed: int,
+                   sim_cfg: SimConfig | None = None) -> pd.DataFrame:
+    """(metric, value, n) rows of the friction ablation from the ROLLOUTS of each arm (``ARMS``),
+    over the assemblies the arms replayed (the subset of ``sim_cfg.max_assemblies``, if any)."""
+    missing = [a for a in ARMS if a not in arm_paths]
+    if missing:
+        raise ValueError(f"friction table: no rollouts for arms {missing}")
+    dataset = Dataset(dataset_root)
+    gts = in_subset(ground_truth(dataset, cfg.split), simulated_subset(dataset, sim_cfg or SimConfig(), seed))
+    arms = {}
+    for arm in ARMS:
+        rollouts = schema.read_table(arm_paths[arm], schema.ROLLOUTS)
+        arms[arm] = replay_metrics(gts, rollouts, str(arm_paths[arm]), cfg, seed)
+    return friction_rows(arms, cfg.pa_threshold)
