@@ -140,7 +140,7 @@ def test_difference_image_and_step_zero_convention():
 
 
 def test_gpu_line_pass_matches_numpy_reference(renderer):
-    from assemblybench.manuals.bench import bench_scene
+    from assemblybench.bench.render import bench_scene
     from assemblybench.manuals.render import line_mask
 
     meshes = bench_scene()

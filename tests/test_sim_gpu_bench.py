@@ -4,8 +4,7 @@ CPU/GPU agreement is judged on final error and blow-ups (no simulation here)."""
 import numpy as np
 import trimesh
 
-from assemblybench.sim.config import SimConfig
-from assemblybench.sim.gpu_bench import (
+from assemblybench.bench.gpu import (
     _agreement,
     collision_task,
     config_of,
@@ -16,6 +15,7 @@ from assemblybench.sim.gpu_bench import (
     tasks_from_arrays,
     tasks_to_arrays,
 )
+from assemblybench.sim.config import SimConfig
 from assemblybench.sim.rollout import RolloutResult, RolloutTask
 
 IDENTITY = np.array([1.0, 0, 0, 0, 0, 0, 0])

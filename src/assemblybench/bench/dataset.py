@@ -17,7 +17,7 @@ from tqdm import tqdm
 
 
 def _timed_build(args):
-    from .dataset import build_one
+    from ..io.build import build_one
 
     source, cfg, planner, trajectory, out_dir = args
     start = time.perf_counter()
@@ -31,7 +31,7 @@ def bench_dataset(cfg, planner, trajectory, seed: int, n: int, workers: int) -> 
     Rows: metric, value. Throughput in assemblies per minute; planner time per
     assembly (median, 90th percentile) beside Assemble-Them-All's in the paper.
     """
-    from .dataset import list_sources
+    from ..io.build import list_sources
 
     cfg = type(cfg)(**{**cfg.__dict__, "n_assemblies": n, "imports": []})
     sources = list_sources(cfg, seed + 7919)  # other seeds than the dataset's: nothing is cached

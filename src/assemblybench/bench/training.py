@@ -2,22 +2,22 @@
 
 Builds AssemblyDyno's trajectory model from a config's ``model:`` section
 (paper: D = 768, PointNet 3-64-64-64-128-1024) and times full optimiser steps
-(``train.optimiser_step``: forward, losses with part matching, backward,
+(``training.loop.optimiser_step``: forward, losses with part matching, backward,
 clipping, AdamW) on random batches of the real shapes: B assemblies of 2..N
 parts, P points per part, K image tokens of C channels, text of E, T poses.
 Each step's assemblies are padded as the training's split is
 (``models/batches.py``: made once, image tokens in float16 like the cached
 features), on the device and before the clock starts; a timed step takes its
-batch by index, as ``train.fit`` does. Under torchrun every rank takes its share of each batch (NCCL on CUDA)
+batch by index, as ``training.loop.fit`` does. Under torchrun every rank takes its share of each batch (NCCL on CUDA)
 and rank 0 prints the figures; one JSON line per run. ``--inference N`` also
 times N forward passes in eval mode, one assembly each (all T poses of every
 part at once, as the predict stage runs them).
 
-    PYTHONPATH=src python -m assemblybench.bench_training --batch 64
-    torchrun --standalone --nproc_per_node 2 -m assemblybench.bench_training --batch 64
+    PYTHONPATH=src python -m assemblybench.bench.training --batch 64
+    torchrun --standalone --nproc_per_node 2 -m assemblybench.bench.training --batch 64
 
 Imports no dataset readers (torch, numpy, scipy; a YAML config is checked against the schema). The
-``bench-training`` subcommand (``stages/bench.py``) writes the figures as a table.
+``bench-training`` subcommand (``stages/bench.py``) writes the figures as a table (``training_table``).
 """
 
 from __future__ import annotations
@@ -26,20 +26,21 @@ import argparse
 import json
 import time
 from dataclasses import dataclass
-from pathlib import Path
+from importlib import resources
 
 import numpy as np
 import torch
 from torch.nn.parallel import DistributedDataParallel
 
-from . import distributed
-from .config import load_config
-from .models.batches import PaddedSplit
-from .models.config import ModelConfig, TrainConfig, Variant
-from .models.trajectory import TrajectoryModel
-from .train import optimiser_step, seed_everything, trajectory_step
+from ..config import load_config
+from ..models.batches import PaddedSplit
+from ..models.config import ModelConfig, TrainConfig, Variant
+from ..models.trajectory import TrajectoryModel
+from ..training import distributed
+from ..training.loop import optimiser_step, seed_everything, trajectory_step
 
-PAPER = Path(__file__).resolve().parents[2] / "config" / "paper.yaml"
+# the paper's config, shipped with the package (a copy of config/paper.yaml, which a test keeps equal)
+PAPER = resources.files(__package__).joinpath("paper.yaml")
 
 
 @dataclass
@@ -70,18 +71,20 @@ def make_batch(items: list[Item], shape: dict, device) -> dict[str, torch.Tensor
     }
 
 
-def run(args) -> dict:
-    cfg = load_config(args.config)
+def measure(cfg: dict, *, batch: int = 64, accumulation: int = 1, max_parts: int = 20, points: int = 0, tokens: int = 49,
+            channels: int = 1280, text: int = 384, times: int = 12, steps: int = 10, warmup: int = 2, tf32: bool = False,
+            inference: int = 0, device: str = "auto") -> dict:
+    """The figures of one run (see the module's docstring) for config `cfg` (its model and train sections)."""
     model_cfg = ModelConfig.from_dict(cfg.get("model"))
     train_section = {k: v for k, v in (cfg.get("train") or {}).items() if k != "distributed"}
     train_cfg = TrainConfig.from_dict(train_section)
-    device = torch.device(args.device if args.device != "auto" else ("cuda" if torch.cuda.is_available() else "cpu"))
-    shape = dict(P=args.points or train_cfg.n_points, T=args.times, K=args.tokens, C=args.channels, E=args.text)
+    device = torch.device(device if device != "auto" else ("cuda" if torch.cuda.is_available() else "cpu"))
+    shape = dict(P=points or train_cfg.n_points, T=times, K=tokens, C=channels, E=text)
     loss_points = min(train_cfg.loss_points, shape["P"])
     with distributed.session(distributed.DistributedConfig(backend="auto"), device) as (ctx, device):
         seed_everything(0, device)
-        torch.backends.cuda.matmul.allow_tf32 = args.tf32
-        torch.backends.cudnn.allow_tf32 = args.tf32
+        torch.backends.cuda.matmul.allow_tf32 = tf32
+        torch.backends.cudnn.allow_tf32 = tf32
         model = TrajectoryModel(shape["C"], shape["E"], model_cfg.dim, model_cfg.heads, model_cfg.part_layers,
                                 model_cfg.time_layers, shape["T"], True, True, tuple(model_cfg.pointnet_channels),
                                 model_cfg.dropout).to(device)
@@ -93,24 +96,24 @@ def run(args) -> dict:
         variant = Variant("bench")
         step = lambda m, b: trajectory_step(m, b, variant, loss_points)  # noqa: E731
         rng = np.random.default_rng(0)
-        batches = [[Item(int(n), s * 1000 + i) for i, n in enumerate(rng.integers(2, args.max_parts + 1, args.batch))]
-                   for s in range(args.warmup + args.steps)]
+        batches = [[Item(int(n), s * 1000 + i) for i, n in enumerate(rng.integers(2, max_parts + 1, batch))]
+                   for s in range(warmup + steps)]
 
         splits = [PaddedSplit(make_batch(chunk, shape, device), torch.tensor([i.n_parts for i in chunk]))
                   for chunk in batches]  # before the clock, like the training's padded split
 
         def one(split):
             optimiser_step(net, optimiser, step, list(range(len(split))), split.n_parts.tolist(), split.batch,
-                           variant.weights, train_cfg.grad_clip, ctx, args.accumulation)
+                           variant.weights, train_cfg.grad_clip, ctx, accumulation)
 
-        for split in splits[: args.warmup]:
+        for split in splits[: warmup]:
             one(split)
         if device.type == "cuda":
             torch.cuda.synchronize()
             torch.cuda.reset_peak_memory_stats()
         distributed.barrier(ctx)
         start = time.perf_counter()
-        for split in splits[args.warmup :]:
+        for split in splits[warmup :]:
             one(split)
         if device.type == "cuda":
             torch.cuda.synchronize()
@@ -118,17 +121,23 @@ def run(args) -> dict:
         seconds = time.perf_counter() - start
         result = {
             "device": torch.cuda.get_device_name(device) if device.type == "cuda" else f"cpu x{torch.get_num_threads()}",
-            "processes": ctx.world_size, "batch": args.batch, "accumulation": args.accumulation, "tf32": args.tf32,
-            "dim": model_cfg.dim, "points": shape["P"], "max_parts": args.max_parts,
-            "mean_parts": float(np.mean([i.n_parts for c in batches[args.warmup :] for i in c])),
-            "parameters": sum(p.numel() for p in model.parameters()), "steps": args.steps,
-            "steps_per_s": args.steps / seconds, "samples_per_s": args.steps * args.batch / seconds,
+            "processes": ctx.world_size, "batch": batch, "accumulation": accumulation, "tf32": tf32,
+            "dim": model_cfg.dim, "points": shape["P"], "max_parts": max_parts,
+            "mean_parts": float(np.mean([i.n_parts for c in batches[warmup :] for i in c])),
+            "parameters": sum(p.numel() for p in model.parameters()), "steps": steps,
+            "steps_per_s": steps / seconds, "samples_per_s": steps * batch / seconds,
             "peak_gib": torch.cuda.max_memory_allocated(device) / 2**30 if device.type == "cuda" else None,
         }
-        if args.inference > 0:
-            sizes = rng.integers(2, args.max_parts + 1, args.inference)
+        if inference > 0:
+            sizes = rng.integers(2, max_parts + 1, inference)
             result.update(time_inference(model, [Item(int(n), 10**6 + i) for i, n in enumerate(sizes)], shape, device))
     return result
+
+
+def run(args) -> dict:
+    """``measure`` with the command line's arguments."""
+    options = {k: v for k, v in vars(args).items() if k != "config"}
+    return measure(load_config(args.config), **options)
 
 
 @torch.no_grad()
@@ -179,3 +188,26 @@ def main(argv: list[str] | None = None) -> None:
 
 if __name__ == "__main__":
     main()
+
+
+def training_table(cfg: dict, steps: int = 4, inference: int = 16, device: str = "cpu"):
+    """The bench-training table: training steps of train.batch_size synthetic assemblies of
+    2..model.max_parts parts, shaped like the default features (49 image tokens of 1280, text of
+    384), then inference one assembly at a time."""
+    import pandas as pd
+
+    batch = int((cfg.get("train") or {}).get("batch_size", 16))
+    max_parts = int((cfg.get("model") or {}).get("max_parts", 20))
+    r = measure(cfg, batch=batch, max_parts=max_parts, steps=steps, warmup=1, inference=inference, device=device)
+    rows = [
+        ("device", r["device"]), ("parameters", r["parameters"]), ("feature width D", r["dim"]),
+        ("points per part", r["points"]), ("assemblies per optimiser step", r["batch"]),
+        ("mean parts per assembly (training)", r["mean_parts"]), ("optimiser steps timed", r["steps"]),
+        ("training assemblies per second", r["samples_per_s"]), ("training optimiser steps per second", r["steps_per_s"]),
+        ("inference passes timed (one assembly each)", r["inference_assemblies"]),
+        ("mean parts per assembly (inference)", r["inference_mean_parts"]),
+        ("inference ms per assembly (all steps, all T poses)", r["inference_ms_per_assembly"]),
+    ]
+    table = pd.DataFrame(rows, columns=["metric", "value"])
+    table["value"] = table["value"].map(lambda v: f"{v:.4g}" if isinstance(v, float) else str(v))
+    return table

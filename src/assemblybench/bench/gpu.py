@@ -10,11 +10,11 @@ Two halves, so that the GPU host needs only numpy, scipy, trimesh, warp and newt
    decimated where ``collision_mesh`` would decimate), so the GPU host
    collides with exactly the triangles the CPU did and never decimates::
 
-       python -m assemblybench.sim.gpu_bench export --dataset DATASET_DIR --config config/config.yaml --out tasks.npz
+       python -m assemblybench.bench.gpu export --dataset DATASET_DIR --config config/config.yaml --out tasks.npz
 
 2. On the GPU host::
 
-       python -m assemblybench.sim.gpu_bench bench --tasks tasks.npz --out OUT_DIR \
+       python -m assemblybench.bench.gpu bench --tasks tasks.npz --out OUT_DIR \
            --worlds 1 64 512 2048 --budget-s 300 [--cuda-graph --eager-worlds 1 512] \
            [--settings exported collide1:collide_every=1 sdf:sdf_max_resolution=64]
 
@@ -45,9 +45,9 @@ import numpy as np
 import trimesh
 
 from ..geometry.transforms import pose_to_matrix
-from .collision_mesh import collision_mesh
-from .config import SimConfig, resolve_device
-from .rollout import RolloutResult, RolloutTask, rollout, rollout_batch
+from ..sim.collision_mesh import collision_mesh
+from ..sim.config import SimConfig, resolve_device
+from ..sim.rollout import RolloutResult, RolloutTask, rollout, rollout_batch
 
 REACH_TOLERANCE = 0.01  # final error / assembly size below which a rollout reached its goal
 
@@ -133,7 +133,7 @@ def reference_tasks(dataset_root: str | Path | None, n_real: int = 3) -> dict[st
     """Peg in hole (straight: inserts; 5 mm off axis: blocked on the block's top face) and up to
     `n_real` real steps with fixed parts from the dataset's true trajectories (the last step of
     the first assembly of each family, test split first)."""
-    from .scenes import peg_in_hole_task
+    from ..sim.scenes import peg_in_hole_task
 
     tasks = {
         "peg_in_hole_2k": peg_in_hole_task(segments=256),
@@ -142,7 +142,7 @@ def reference_tasks(dataset_root: str | Path | None, n_real: int = 3) -> dict[st
     if dataset_root is None:
         return tasks
     from ..io.dataset import Dataset
-    from ..stages.simulate import assembly_tasks
+    from ..sim.tasks import assembly_tasks
 
     dataset = Dataset(dataset_root)
     traj = dataset.trajectories

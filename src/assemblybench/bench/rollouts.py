@@ -11,9 +11,9 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from .config import SimConfig
-from .rollout import RolloutTask, rollout, rollout_batch
-from .scenes import automate_task, final_error, peg_in_hole_task
+from ..sim.config import SimConfig
+from ..sim.rollout import RolloutTask, rollout, rollout_batch
+from ..sim.scenes import automate_task, final_error, peg_in_hole_task
 
 
 def reference_scenes(real_assemblies: Path | None = None) -> dict[str, RolloutTask]:
@@ -52,3 +52,44 @@ def bench_rollouts(
             "batch_equals_single": all((b.executed == res.executed).all() for b in batch),
         }
     return out
+
+
+def dataset_bench_scene(dataset_root: str, split: str | None):
+    """(name, RolloutTask) of a real insertion step: among the split's insertion steps that
+    collide with earlier parts, the one whose scene has the median number of triangles."""
+    from ..io.dataset import Dataset
+    from ..sim.tasks import assembly_tasks, gt_predictions
+
+    dataset = Dataset(dataset_root)
+    preds = gt_predictions(dataset, split)
+    steps = dataset.steps.set_index(["assembly_id", "step"]).category
+    candidates = []
+    for aid, rows in preds.groupby("assembly_id", sort=True):
+        for step, _, _, task, _ in assembly_tasks(rows, dataset):
+            if task is not None and task.fixed_meshes and steps.get((aid, step)) in ("insertion", "insert+rotate"):
+                n = len(task.moving_mesh.faces) + sum(len(m.faces) for m in task.fixed_meshes)
+                candidates.append((n, f"{aid}_step{step}", task))
+    if not candidates:
+        raise ValueError(f"{dataset_root}: no insertion step with earlier parts in split {split!r} to time")
+    candidates.sort(key=lambda c: (c[0], c[1]))
+    _, name, task = candidates[len(candidates) // 2]
+    return name, task
+
+
+def rollouts_table(sim: SimConfig, bench: dict, dataset_root: str | None = None):
+    """The bench-rollouts table: the reference scenes (and a real insertion step of `dataset_root`)."""
+    import pandas as pd
+
+    from ..sim.config import resolve_device
+
+    scenes = reference_scenes()
+    if dataset_root:
+        name, task = dataset_bench_scene(dataset_root, sim.split)
+        scenes[f"dataset {name}"] = task
+    result = bench_rollouts(sim, scenes, n_single=int(bench.get("rollouts_single", 2)),
+                            n_batch=int(bench.get("rollouts_batch", 4)))
+    table = pd.DataFrame([{"scene": scene, **values} for scene, values in result.items()])
+    for col in ("single_rollouts_per_s", "batched_rollouts_per_s", "batch_speedup", "final_error_mm"):
+        table[col] = table[col].map(lambda v: f"{v:.3g}")
+    table.insert(1, "device", resolve_device(sim.device))
+    return table

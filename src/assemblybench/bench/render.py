@@ -7,8 +7,8 @@ import time
 import numpy as np
 import trimesh
 
-from .cameras import frame_camera, isometric_cameras
-from .render import LineArtRenderer, LineStyle
+from ..manuals.cameras import frame_camera, isometric_cameras
+from ..manuals.render import LineArtRenderer, LineStyle
 
 
 def bench_scene(n_parts: int = 8, seed: int = 0) -> list[trimesh.Trimesh]:
@@ -52,3 +52,19 @@ def bench_render(
             out[f"diagrams_per_s_{size}"] = n_diagrams / elapsed
             out[f"ms_per_diagram_{size}"] = 1000 * elapsed / n_diagrams
     return out
+
+
+def render_table(bench: dict):
+    """The bench-render table (metric, value) for the config's ``bench:`` section."""
+    import pandas as pd
+
+    sizes = tuple(int(s) for s in bench.get("render_sizes", (224, 512)))
+    result = bench_render(sizes=sizes, n_diagrams=int(bench.get("render_diagrams", 16)))
+    rows = [{"metric": "triangles in the scene", "value": result["n_triangles"]}]
+    for size in sizes:
+        rows += [{"metric": f"diagrams per second, {size} px", "value": result[f"diagrams_per_s_{size}"]},
+                 {"metric": f"ms per diagram, {size} px", "value": result[f"ms_per_diagram_{size}"]}]
+    table = pd.DataFrame(rows)
+    table["value"] = table["value"].map(lambda v: f"{v:.4g}")
+    table.loc[len(table)] = {"metric": "OpenGL renderer", "value": result["gl_renderer"]}
+    return table
