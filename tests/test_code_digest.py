@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from assemblybench.cli import COMMANDS
-from assemblybench.digest import PACKAGE_DIR, stage_digest, stage_files
+from assemblybench.config.digest import PACKAGE_DIR, stage_digest, stage_files
 
 RULES = Path(__file__).resolve().parents[1] / "workflow" / "rules"
 
@@ -153,10 +153,10 @@ def test_real_closures_hold_the_modules_the_hand_kept_lists_missed():
         return names(stage_files(command), PACKAGE_DIR)
 
     predict = closure("predict")
-    assert {"stages/predict.py", "predict.py", "train.py", "baselines/heuristic.py", "geometry/transforms.py",
+    assert {"stages/predict.py", "models/predict.py", "models/checkpoint.py", "baselines/heuristic.py", "geometry/transforms.py",
             "models/__init__.py", "models/trajectory.py", "models/order.py", "cli.py", "__init__.py"} <= predict
     assert {"stages/features.py", "features/cache.py"} <= closure("features")
-    assert {"stages/train.py", "distributed.py", "train.py", "models/losses.py"} <= closure("train")
+    assert {"stages/train.py", "training/distributed.py", "training/loop.py", "models/losses.py"} <= closure("train")
     for command in ("evaluate", "simulate", "report"):
         assert "geometry/transforms.py" in closure(command), command
     # a stage module of two commands: each follows its own handler
@@ -177,8 +177,9 @@ def test_every_rule_digests_the_command_it_runs():
 
 def test_digests_import_no_stage():
     """The workflow computes digests while it parses: that must not load torch, warp or any stage."""
-    code = ("import sys; from assemblybench.cli import COMMANDS; from assemblybench.digest import stage_digest; "
+    code = ("import sys; from assemblybench.cli import COMMANDS; from assemblybench.config.digest import stage_digest; "
             "[stage_digest(c) for c in COMMANDS]; "
             "print(sorted(m for m in sys.modules if m.startswith('assemblybench')))")
     loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert loaded.strip() == "['assemblybench', 'assemblybench.cli', 'assemblybench.digest']"
+    assert loaded.strip() == ("['assemblybench', 'assemblybench.cli', 'assemblybench.config', 'assemblybench.config.builder', "
+                              "'assemblybench.config.digest']")

@@ -65,7 +65,7 @@ def light_modules() -> set[str]:
 
 def test_heavy_module_level_imports_are_banned_where_the_workflow_parses():
     modules = light_modules()
-    assert {"assemblybench.digest", "assemblybench.models.config", "assemblybench.report.names"} <= modules
+    assert {"assemblybench.config.digest", "assemblybench.models.config", "assemblybench.report.names"} <= modules
     probe = "import torch\n\nprint(torch)\n"
     unbanned = []
     for module in sorted(modules):

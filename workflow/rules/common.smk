@@ -5,10 +5,12 @@ import os
 import pandas as pd
 from snakemake.utils import Paramspace, validate
 
-from assemblybench.digest import stage_digest
+from assemblybench.config import schema_path
+from assemblybench.config.digest import stage_digest
 from assemblybench.models.config import load_variant
 
-validate(config, schema="../schemas/config.schema.yaml", set_default=True)
+# the package's own schema (src/assemblybench/config/config.schema.yaml): the stages check against it too
+validate(config, schema=schema_path(), set_default=True)
 
 NAME = config["name"]
 RESULTS = f"results/{NAME}"

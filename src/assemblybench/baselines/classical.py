@@ -62,7 +62,7 @@ import numpy as np
 import pandas as pd
 import trimesh
 
-from ..config import dataclass_from
+from ..config.builder import build
 from ..geometry.transforms import pose_to_matrix
 from .fcl_scene import MeshScene, bvh_model
 
@@ -99,7 +99,7 @@ class ClassicalConfig:
 
     @classmethod
     def from_dict(cls, section: dict | None, seed: int = 0) -> "ClassicalConfig":
-        return dataclass_from(cls, {**(section or {}), "seed": seed})
+        return build(cls, {**(section or {}), "seed": seed}, "classical")
 
     @property
     def max_time_s(self) -> float:

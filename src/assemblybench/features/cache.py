@@ -47,10 +47,10 @@ class FeaturesConfig:
 
     @classmethod
     def from_dict(cls, d: dict | None, seed: int = 0) -> "FeaturesConfig":
+        from ..config.builder import build
+
         d = dict(d or {})
-        img = ImageEncoderConfig(**d.pop("image_encoder", {}) or {})
-        txt = TextEncoderConfig(**d.pop("text_encoder", {}) or {})
-        return cls(image_encoder=img, text_encoder=txt, seed=int(d.pop("seed", seed)), **d)
+        return build(cls, {**d, "seed": int(d.get("seed", seed))}, "features")
 
     def signature(self) -> dict:
         """What a cache file depends on; a mismatch means re-encoding."""

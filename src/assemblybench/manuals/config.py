@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 
 from .render import LineStyle
 from .writers import ChatConfig
@@ -33,16 +33,9 @@ class ManualsConfig:
     @classmethod
     def from_dict(cls, section: dict | None, seed: int = 0) -> "ManualsConfig":
         """From the config's `manuals:` section; `seed` is the workflow's top-level seed."""
-        section = dict(section or {})
-        known = {f.name for f in fields(cls)} - {"seed"}
-        unknown = sorted(set(section) - known)
-        if unknown:
-            raise ValueError(f"config manuals: unknown keys {unknown}; known keys are {sorted(known)}")
-        llm = section.pop("llm", None) or {}
-        llm_known = {f.name for f in fields(ChatConfig)}
-        if set(llm) - llm_known:
-            raise ValueError(f"config manuals.llm: unknown keys {sorted(set(llm) - llm_known)}")
-        cfg = cls(**section, seed=seed, llm=ChatConfig(**llm))
+        from ..config.builder import build
+
+        cfg = build(cls, section, "manuals", seed=seed)
         if cfg.table_size not in cfg.sizes:
             raise ValueError(f"config manuals.table_size={cfg.table_size} must be one of manuals.sizes={cfg.sizes}")
         return cfg

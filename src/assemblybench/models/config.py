@@ -36,7 +36,9 @@ class ModelConfig:
 
     @classmethod
     def from_dict(cls, d: dict | None) -> "ModelConfig":
-        return cls(**(d or {}))
+        from ..config.builder import build
+
+        return build(cls, d, "model")
 
 
 @dataclass
@@ -63,9 +65,9 @@ class TrainConfig:
 
     @classmethod
     def from_dict(cls, d: dict | None, seed: int = 0) -> "TrainConfig":
-        d = dict(d or {})
-        d.setdefault("seed", seed)
-        return cls(**d)
+        from ..config.builder import build
+
+        return build(cls, {"seed": seed, **(d or {})}, "train")
 
 
 @dataclass

@@ -9,7 +9,7 @@ longest side. See each module's docstring for how a setting is used.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 
 @dataclass
@@ -47,7 +47,7 @@ class PlannerConfig:
 class CategoryConfig:
     stationary_rel: float = 1e-4  # total motion below this x part length: stationary (the base)
     rotation_deg: float = 30.0  # total rotation at least this: rotational
-    insertion_part_rel: float = 0.5  # engaged translation at least this x part length: insertion
+    insertion_part_rel: float = 0.5  # engaged translation at least this x engaged depth: insertion (categories)
 
     @classmethod
     def from_dict(cls, d: dict | None) -> "CategoryConfig":
@@ -61,17 +61,10 @@ class TrajectoryConfig:
 
     @classmethod
     def from_dict(cls, d: dict | None) -> "TrajectoryConfig":
-        d = dict(d or {})
-        cats = CategoryConfig.from_dict(d.pop("categories", None))
-        out = _from_dict(cls, d, "trajectory")
-        out.categories = cats
-        return out
+        return _from_dict(cls, d, "trajectory")
 
 
 def _from_dict(cls, d, section):
-    d = dict(d or {})
-    names = {f.name for f in fields(cls)}
-    unknown = sorted(set(d) - names)
-    if unknown:
-        raise ValueError(f"config section '{section}': unknown keys {unknown}; known: {sorted(names)}")
-    return cls(**d)
+    from ..config.builder import build
+
+    return build(cls, d, section)

@@ -34,7 +34,7 @@ penalty parameters were chosen), simulated, and scaled back to metres.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -95,12 +95,9 @@ class SimConfig:
     @classmethod
     def from_dict(cls, section: dict | None) -> "SimConfig":
         """Build from the ``sim:`` config section; unknown keys are an error naming the key."""
-        section = dict(section or {})
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(section) - known)
-        if unknown:
-            raise ValueError(f"sim config: unknown keys {unknown}; known keys are {sorted(known)}")
-        return cls(**section)
+        from ..config.builder import build
+
+        return build(cls, section, "sim")
 
     def with_(self, **changes) -> "SimConfig":
         return replace(self, **changes)
@@ -136,9 +133,7 @@ def simulated_ids(dataset, config: "SimConfig", seed: int) -> list[str]:
 
 
 def resolve_device(device: str) -> str:
-    """``auto`` -> ``cuda`` when warp sees a CUDA device, else ``cpu``."""
-    if device != "auto":
-        return device
-    import warp as wp
+    """The simulator's device: ``devices.resolve_device`` through warp (``auto`` -> cuda when warp sees one)."""
+    from ..devices import resolve_device as resolve
 
-    return "cuda" if wp.get_cuda_device_count() > 0 else "cpu"
+    return resolve(device, via="warp")

@@ -21,7 +21,7 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
-from ..config import dataclass_from, load_config
+from ..config import build_section, load_config
 from ..io.dataset import Dataset
 from ..logs import log_to
 from ..report.build import (
@@ -93,7 +93,7 @@ def inputs_from_args(args, config: dict, cfg: ReportConfig) -> ReportInputs:
 def run_report(args) -> int:
     log_to(args.log)
     config = load_config(args.config)
-    cfg = dataclass_from(ReportConfig, config.get("report"))
+    cfg = build_section(config, "report")
     inputs = inputs_from_args(args, config, cfg)
     results = Path(args.results)
     tables = _path(args.tables, results / "tables")

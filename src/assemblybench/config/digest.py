@@ -21,7 +21,7 @@ import ast
 import hashlib
 from pathlib import Path
 
-PACKAGE_DIR = Path(__file__).resolve().parent
+PACKAGE_DIR = Path(__file__).resolve().parents[1]
 
 
 def stage_digest(command: str, root: Path = PACKAGE_DIR) -> str:
@@ -31,7 +31,7 @@ def stage_digest(command: str, root: Path = PACKAGE_DIR) -> str:
 
 def stage_files(command: str, root: Path = PACKAGE_DIR) -> list[Path]:
     """The source files `assemblybench <command>` can run, within the package at `root`."""
-    from .cli import COMMANDS  # the CLI's own table: a new subcommand needs no second list here
+    from ..cli import COMMANDS  # the CLI's own table: a new subcommand needs no second list here
 
     if command not in COMMANDS:
         raise KeyError(f"{command}: not an assemblybench subcommand; known: {sorted(COMMANDS)}")
@@ -178,3 +178,20 @@ _IMPORTS: dict[tuple[str, str, bytes], set[str]] = {}
 
 def _relative(path: Path, root: Path) -> str:
     return path.relative_to(root.parent).as_posix()
+
+
+def code_digest(*modules: str) -> str:
+    """sha256 over the source of the named modules/subpackages of assemblybench.
+
+    Caches inside a stage (dataset, manuals, rollouts) key on it, so new code
+    never reuses an old result. Rules use `stage_digest`, which follows
+    the imports instead of a list.
+    """
+    digest = hashlib.sha256()
+    for name in sorted(modules):
+        target = PACKAGE_DIR / name
+        files = sorted(target.rglob("*.py")) if target.is_dir() else [target.with_suffix(".py")]
+        for f in files:
+            digest.update(str(f.relative_to(PACKAGE_DIR)).encode())
+            digest.update(f.read_bytes())
+    return digest.hexdigest()[:16]
