@@ -22,7 +22,7 @@ def _tasks(real_assemblies, name):
     return automate_task(folder, lift + 0.01), automate_task(folder, lift + 0.01, offset=(0.005, 0, 0))
 
 
-@pytest.mark.parametrize("name", ["00007", "00004"])
+@pytest.mark.parametrize("name", ["00007", "00004", "00030"])
 def test_true_insertion_goes_in_and_shifted_one_is_blocked(real_assemblies, name):
     straight, shifted = _tasks(real_assemblies, name)
     r_in, r_off = rollout_batch([straight, shifted], CFG)

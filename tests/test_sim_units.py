@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from assemblybench.sim.collision_mesh import collision_mesh, surface_hausdorff
+from assemblybench.io.importers import import_folder
+from assemblybench.sim.collision_mesh import MAX_ABS_ERROR, collision_mesh, surface_hausdorff
 from assemblybench.sim.config import SimConfig
 from assemblybench.sim.rollout import (
     RolloutTask,
@@ -134,8 +135,22 @@ def test_collision_mesh_keeps_coarse_and_decimates_fine_meshes():
     coarse = trimesh.creation.box((1.0, 1.0, 1.0))
     cm = collision_mesh(coarse, 2500)
     assert not cm.decimated and cm.hausdorff == 0.0
-    fine = trimesh.creation.icosphere(subdivisions=5, radius=1.0)  # 20480 faces
+    fine = trimesh.creation.icosphere(subdivisions=5, radius=0.005)  # 20480 faces, 5 mm
     cm = collision_mesh(fine, 2500, max_error=0.01)
     assert cm.decimated and len(cm.faces) <= 2500
-    # a 2.5k-face sphere deviates from the 20k one by well under 1 % of the radius, but not by 0
-    assert 0 < cm.hausdorff < 0.005 * np.sqrt(12)
+    # a 2.5k-face sphere deviates from the 20k one by well under 1 % of the radius and the absolute bound, but not by 0
+    assert 0 < cm.hausdorff < min(0.005 * np.sqrt(12) * 0.005, MAX_ABS_ERROR)
+    # scaled to 1 m the same decimation is millimetres off: above the absolute bound, the mesh is kept
+    assert not collision_mesh(trimesh.creation.icosphere(subdivisions=5, radius=1.0), 2500, max_error=0.01).decimated
+
+
+def test_decimated_collision_meshes_of_automate_00030_keep_its_clearance(real_assemblies):
+    # 1 % of the diagonal (0.54-0.73 mm) let the socket be decimated 0.43 mm off, as much as the clearance
+    asm = import_folder(real_assemblies / "automate_00030")
+    for part in asm.parts:
+        cm = collision_mesh(part.mesh, 2500, max_error=0.01)
+        if cm.decimated:
+            simple = trimesh.Trimesh(cm.vertices, cm.faces, process=False)
+            assert surface_hausdorff(part.mesh, simple, seed=1) <= 1.2 * MAX_ABS_ERROR
+        assert cm.hausdorff <= MAX_ABS_ERROR < 0.3e-3 / 4
+

@@ -7,6 +7,13 @@ than ``max_triangles`` faces is therefore decimated by quadric edge collapse
 (``fast_simplification`` through trimesh), as few faces as keep the error under
 a bound (see `collision_mesh`). The error is the symmetric Hausdorff distance
 between the two surfaces, estimated from area-uniform samples on each.
+
+The bound respects clearances: a relative bound alone (1 % of the part's
+diagonal, 0.54 mm on AutoMate 00030) is as large as the fits' clearances
+(procedural families 0.2-1 mm, AutoMate 0.3-1 mm) and closed the gap of 00030
+(its true replay ended 0.86 mm short). So the error must also stay under
+``MAX_ABS_ERROR`` = 0.05 mm, a quarter of the smallest clearance in either
+dataset: two mating surfaces decimated to the limit close at most half of it.
 """
 
 from __future__ import annotations
@@ -53,7 +60,10 @@ def _one_sided(points: np.ndarray, mesh: trimesh.Trimesh) -> float:
     return float(np.max(dist))
 
 
-_CACHE: dict[tuple[str, int], CollisionMesh] = {}
+# metres: a quarter of the smallest radial clearance of the data (0.2 mm), see the module docstring
+MAX_ABS_ERROR = 0.05e-3
+
+_CACHE: dict[tuple, CollisionMesh] = {}
 
 
 def mesh_key(mesh: trimesh.Trimesh) -> str:
@@ -62,25 +72,28 @@ def mesh_key(mesh: trimesh.Trimesh) -> str:
     return h.hexdigest()
 
 
-def collision_mesh(mesh: trimesh.Trimesh, max_triangles: int, max_error: float = 0.01) -> CollisionMesh:
-    """The mesh Newton collides with (cached).
+def collision_mesh(mesh: trimesh.Trimesh, max_triangles: int, max_error: float = 0.01,
+                   max_abs_error: float = MAX_ABS_ERROR) -> CollisionMesh:
+    """The mesh Newton collides with (cached); the mesh is in metres.
 
     A mesh of at most ``max_triangles`` faces is used as it is. A finer one is
     decimated to ``max_triangles``; the result is used only if it reached that
-    count and its sampled Hausdorff error is at most ``max_error`` times the
-    part's bounding-box diagonal. Otherwise the original mesh is kept (slower,
-    but intermediate decimations were worse than either: on AutoMate socket
-    00007 a 5k-face decimation gave spurious contacts that threw the plug, and
-    on 00004 a 20k-face one, 0.3 mm off, closed the clearance, while both the
-    original meshes and the 2.5k-face 00007 socket behaved).
+    count and its sampled Hausdorff error is at most
+    ``min(max_error * diagonal, max_abs_error)``, with diagonal the part's
+    bounding-box diagonal and ``max_abs_error`` an absolute bound below the
+    assembly's clearances (module docstring). Otherwise the original mesh is
+    kept (slower, but intermediate decimations were worse than either: on
+    AutoMate socket 00007 a 5k-face decimation gave spurious contacts that threw
+    the plug, and on 00004 a 20k-face one, 0.3 mm off, closed the clearance,
+    while both the original meshes and the 2.5k-face 00007 socket behaved).
     """
-    key = (mesh_key(mesh), int(max_triangles), float(max_error))
+    key = (mesh_key(mesh), int(max_triangles), float(max_error), float(max_abs_error))
     if key in _CACHE:
         return _CACHE[key]
     n = len(mesh.faces)
     out = CollisionMesh(np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int32), n, 0.0)
     if n > max_triangles:
-        tolerance = max_error * float(np.linalg.norm(np.ptp(mesh.vertices, axis=0)))
+        tolerance = min(max_error * float(np.linalg.norm(np.ptp(mesh.vertices, axis=0))), max_abs_error)
         simple = mesh.simplify_quadric_decimation(face_count=int(max_triangles))
         if 0 < len(simple.faces) <= max_triangles:
             err = surface_hausdorff(mesh, simple)
