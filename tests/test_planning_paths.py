@@ -88,6 +88,22 @@ def test_categories():
     assert categorize(turned, length, CategoryConfig(rotation_deg=120)) == "translational"
 
 
+def test_insertion_is_judged_against_the_engaged_depth():
+    cfg = CategoryConfig()
+    pin = [0.007, 0.007, 0.075]  # automate_00004's plug: 75 mm long, 16 mm deep in the socket
+    pulled = _path([T(0, 0, 0.024), np.eye(4)])
+    assert categorize(pulled, pin, cfg, engaged_length=0.0163, engaged_depth=0.0161) == "insertion"
+    assert categorize(pulled, pin, cfg, engaged_length=0.0163) == "translational"  # the old rule: e < 0.5 x 75 mm
+    # lifted off a stack (no depth) or away from a neighbour it only touches (no engaged travel)
+    assert categorize(pulled, pin, cfg, engaged_length=0.001, engaged_depth=0.0) == "translational"
+    assert categorize(pulled, pin, cfg, engaged_length=0.0005, engaged_depth=0.075) == "translational"
+    # a face contact 2 % of its length deep is not an insertion ...
+    assert categorize(pulled, pin, cfg, engaged_length=0.0015, engaged_depth=0.0015) == "translational"
+    # ... but a thin part slid a long way while engaged is (a 1.4 mm washer onto a bolt)
+    washer = [0.0014, 0.016, 0.016]
+    assert categorize(_path([T(0, 0, 0.02), np.eye(4)]), washer, cfg, engaged_length=0.0194, engaged_depth=0.0014) == "insertion"
+
+
 def test_trajectory_config_from_dict():
     cfg = TrajectoryConfig.from_dict({"n_poses": 12, "categories": {"rotation_deg": 45}})
     assert cfg.n_poses == 12 and cfg.categories.rotation_deg == 45

@@ -9,7 +9,11 @@ import pytest
 import trimesh
 from scipy.spatial.transform import Rotation
 
+from assemblybench.io.importers import import_folder
+from assemblybench.io.validate import validate_assembly
 from assemblybench.planning import CATEGORIES, PlannerConfig, plan_assembly
+from assemblybench.planning.categories import MIN_DEPTH_REL
+from assemblybench.planning.config import CategoryConfig
 from conftest import REAL_ASSEMBLIES as REAL
 
 
@@ -30,22 +34,42 @@ def load_folder(name: str) -> tuple[list[str], list[trimesh.Trimesh]]:
     return [f.stem for f in files], [trimesh.load(f, force="mesh") for f in files]
 
 
-@pytest.mark.parametrize("name", ["automate_00004", "automate_00007"])
-def test_automate_plug_comes_out_along_z_after_the_lift_distance(name):
-    ids, meshes = load_folder(name)
+AUTOMATE = sorted(p.name for p in REAL.glob("automate_*") if p.is_dir())
+
+
+def test_every_shipped_automate_pair_is_checked():
+    assert AUTOMATE == ["automate_00004", "automate_00007", "automate_00030", "automate_00301", "automate_00437"]
+
+
+@pytest.mark.parametrize("name", AUTOMATE)
+def test_automate_plug_exit_lift_and_category(name):
+    """Exit, lift and category of every shipped plug, the category derived from the geometry
+    (the plug's depth in its socket and the lift distance), not hard-coded."""
+    asm = import_folder(REAL / name)
+    assert validate_assembly(asm) == []
+    ids, meshes = asm.part_ids, [p.mesh for p in asm.parts]
     lift = json.loads((REAL / "automate_disassembly_dist.json").read_text())[name.replace("automate", "asset")]
     res = plan_assembly(meshes, PlannerConfig())
     assert res.success, res.reason
-    plug, socket = ids.index("asset_plug"), ids.index("asset_socket")
+    plug, socket = ids.index("plug"), ids.index("socket")
     assert res.order == [socket, plug]
     assert res.segments[plug] == ["translate"]
     start = res.paths[plug][0]  # k = 0: free, above the socket
     direction = start[:3, 3] / np.linalg.norm(start[:3, 3])
     np.testing.assert_allclose(direction, [0, 0, 1], atol=1e-9)
     np.testing.assert_allclose(start[:3, :3], np.eye(3), atol=1e-9)
+    assert lift <= start[2, 3] < 2 * lift  # starts clear of the socket, not far beyond
     # free after about the lift distance (travel until free, before the exit margin)
     assert res.engaged_length[plug] == pytest.approx(lift, rel=0.2)
     np.testing.assert_allclose(res.paths[plug][-1], np.eye(4), atol=1e-12)
+    # depth: the overlap of the plug's and the socket's extents along the exit (z)
+    (p_lo, p_hi), (s_lo, s_hi) = meshes[plug].bounds[:, 2], meshes[socket].bounds[:, 2]
+    depth = min(p_hi, s_hi) - max(p_lo, s_lo)
+    assert res.engaged_depth[plug] == pytest.approx(depth, rel=0.05)
+    length = np.ptp(meshes[plug].vertices, axis=0).max()
+    rel = CategoryConfig().insertion_part_rel
+    inserted = lift >= rel * length or (depth >= MIN_DEPTH_REL * length and lift >= rel * depth)
+    assert res.categories() == {socket: "stationary", plug: "insertion" if inserted else "translational"}
 
 
 def _check_full_plan(res, n):

@@ -9,16 +9,26 @@ For a path of T displacements (assembly order, D[T-1] the assembled pose), with
   parts already assembled (the planner knows it: travel before its convex hull
   left theirs); without it, e = τ (the planner's paths start only a small exit
   margin beyond the freeing point).
+- engaged depth d: how deep the part sits in the others along its motion, the
+  overlap of its extent and theirs along the direction from its assembled centre
+  to where it came free (``sequence.engaged_depth``); without it, d = ℓ.
 
 Category:
 - ``stationary``     τ < stationary_rel ℓ and θ < stationary_rel rad   (the base)
-- ``insert+rotate``  e >= insertion_part_rel ℓ and θ >= rotation_deg
-- ``insertion``      e >= insertion_part_rel ℓ                          (a long push into a hole or slot)
+- ``insert+rotate``  inserted and θ >= rotation_deg
+- ``insertion``      inserted: e >= insertion_part_rel ℓ (it slides along the others at least half
+                     its length: a washer onto a bolt), or d >= MIN_DEPTH_REL ℓ and
+                     e >= insertion_part_rel d (it slides out over most of the depth it sits in them)
 - ``rotational``     θ >= rotation_deg                                  (a twist, bayonet, screw)
 - ``translational``  anything else                                      (a short straight or L move)
 
+A plug 16 mm deep in its socket is inserted whatever the length of its handle
+(the old rule, e >= 0.5 ℓ, called such plugs translational); a part lifted off a
+stack (d about 0) or moved away from a neighbour it only touches (e about 0) is not.
+
 Defaults: stationary_rel 1e-4, rotation_deg 30 (a twist worth a manual's
-arrow), insertion_part_rel 0.5 (it slides in at least half its own length).
+arrow), insertion_part_rel 0.5 (engaged over at least half its length or depth),
+MIN_DEPTH_REL 0.1 (sunk at least a tenth of its length: not a face contact).
 """
 
 from __future__ import annotations
@@ -27,6 +37,9 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .config import CategoryConfig
+
+# an engagement shallower than this x part length is a face contact, not an insertion
+MIN_DEPTH_REL = 0.1
 
 CATEGORIES = ("stationary", "translational", "rotational", "insertion", "insert+rotate")
 
@@ -43,7 +56,8 @@ def path_motion(path: np.ndarray, centre: np.ndarray | None = None) -> tuple[flo
 
 
 def categorize(path: np.ndarray, part_extent, config: CategoryConfig | None = None,
-               centre: np.ndarray | None = None, engaged_length: float | None = None) -> str:
+               centre: np.ndarray | None = None, engaged_length: float | None = None,
+               engaged_depth: float | None = None) -> str:
     cfg = config or CategoryConfig()
     length = float(np.max(part_extent))
     if length <= 0:
@@ -52,7 +66,8 @@ def categorize(path: np.ndarray, part_extent, config: CategoryConfig | None = No
     if tau < cfg.stationary_rel * length and theta < cfg.stationary_rel:
         return "stationary"
     engaged = tau if engaged_length is None else float(engaged_length)
-    inserted = engaged >= cfg.insertion_part_rel * length
+    depth = length if engaged_depth is None else float(engaged_depth)
+    inserted = engaged >= cfg.insertion_part_rel * min(length, depth if depth >= MIN_DEPTH_REL * length else length)
     rotated = theta >= np.deg2rad(cfg.rotation_deg)
     if inserted and rotated:
         return "insert+rotate"

@@ -47,7 +47,7 @@ class PlannerConfig:
 class CategoryConfig:
     stationary_rel: float = 1e-4  # total motion below this x part length: stationary (the base)
     rotation_deg: float = 30.0  # total rotation at least this: rotational
-    insertion_part_rel: float = 0.5  # engaged translation at least this x engaged depth: insertion (categories)
+    insertion_part_rel: float = 0.5  # engaged translation at least this x part length or engaged depth: insertion (categories)
 
     @classmethod
     def from_dict(cls, d: dict | None) -> "CategoryConfig":

@@ -66,6 +66,7 @@ class PlanResult:
     total_time_s: float
     hit_time_limit: bool = False
     attempts: list[tuple[int, int, bool]] = field(default_factory=list)  # (part, depth, success)
+    engaged_depth: dict[int, float] = field(default_factory=dict)  # overlap with the others along the exit, see engaged_depth
 
     def categories(self, config: CategoryConfig | None = None) -> dict[int, str]:
         """Motion category of every planned part (see `categories`)."""
@@ -75,7 +76,7 @@ class PlanResult:
                 out[p] = "stationary"
                 continue
             out[p] = categorize(path, self.part_length[p], config, centre=self.centres[p],
-                                engaged_length=self.engaged_length[p])
+                                engaged_length=self.engaged_length[p], engaged_depth=self.engaged_depth.get(p))
         return out
 
 
@@ -102,6 +103,33 @@ def _prepare(meshes: list[trimesh.Trimesh]) -> tuple[list[trimesh.Trimesh], np.n
     for m in out:
         m.apply_translation(-offset)
     return out, offset
+
+
+def engaged_depth(moving: trimesh.Trimesh, others: list[trimesh.Trimesh], poses: np.ndarray, centre: np.ndarray,
+                  engaged_length: float, margin: float = 0.0) -> float:
+    """How deep a part sits in the others along its exit: the overlap of its extent and a neighbour's
+    extent along the direction from its assembled centre to where it came free (the largest overlap
+    over the neighbours whose bounding boxes, grown by `margin`, touch its own). 0 without a move.
+
+    `poses` (n, 4, 4) is its disassembly path from the assembled pose, `engaged_length` the centre
+    travel until it was free (``PathResult.engaged_length``)."""
+    P = np.asarray(poses, float)
+    c = P[:, :3, :3] @ np.asarray(centre, float) + P[:, :3, 3]
+    travel = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(c, axis=0), axis=1))])
+    k = min(int(np.searchsorted(travel, engaged_length)), len(c) - 1)
+    u = c[k] - c[0]
+    if np.linalg.norm(u) <= 1e-12:
+        return 0.0
+    u = u / np.linalg.norm(u)
+    a = moving.vertices @ u
+    lo, hi = moving.bounds[0] - margin, moving.bounds[1] + margin
+    depth = 0.0
+    for other in others:
+        if np.any(other.bounds[0] > hi) or np.any(other.bounds[1] < lo):
+            continue
+        b = other.vertices @ u
+        depth = max(depth, min(a.max(), b.max()) - max(a.min(), b.min()))
+    return float(depth)
 
 
 def _to_world(D: np.ndarray, offset: np.ndarray) -> np.ndarray:
@@ -132,7 +160,7 @@ def plan_assembly(meshes: list[trimesh.Trimesh], config: PlannerConfig | None = 
     depth = {p: 1 for p in remaining}
     queue = deque(sorted(remaining, key=lambda p: (parts[p].volume, p)))
     removed: list[int] = []
-    raw, engaged, segments = {}, {}, {}
+    raw, engaged, segments, depths = {}, {}, {}, {}
     part_time = {p: 0.0 for p in remaining}
     failed_at_max: set[int] = set()
     attempts = []
@@ -149,6 +177,8 @@ def plan_assembly(meshes: list[trimesh.Trimesh], config: PlannerConfig | None = 
             removed.append(p)
             remaining.remove(p)
             raw[p], engaged[p], segments[p] = res.poses, res.engaged_length, res.segments
+            depths[p] = engaged_depth(centred[p], [centred[q] for q in fixed], res.poses, parts[p].centre,
+                                      res.engaged_length, margin)
             failed_at_max.clear()
             # a removal can free the others: start again from depth 1, smallest first, so that
             # deeper searches are spent only when nothing comes out straight, and the largest
@@ -177,7 +207,7 @@ def plan_assembly(meshes: list[trimesh.Trimesh], config: PlannerConfig | None = 
     if success:
         base = remaining[0]
         paths[base] = np.tile(np.eye(4), (n_poses, 1, 1))
-        raw[base], engaged[base], segments[base] = np.eye(4)[None], 0.0, []
+        raw[base], engaged[base], segments[base], depths[base] = np.eye(4)[None], 0.0, [], 0.0
         for p in removed:
             assembly_path = raw[p][::-1]
             resampled = resample_path(assembly_path, n_poses, parts[p].centre, parts[p].radius)
@@ -198,4 +228,5 @@ def plan_assembly(meshes: list[trimesh.Trimesh], config: PlannerConfig | None = 
         total_time_s=time.monotonic() - t0,
         hit_time_limit=hit_time,
         attempts=attempts,
+        engaged_depth=depths,
     )
