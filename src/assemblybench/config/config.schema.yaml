@@ -281,7 +281,7 @@ properties:
       friction_override: {type: boolean, default: false, description: "Ablation - use Newton's default mu (1.0) and kf (1000) instead of the paper's 0."}
       unit_length: {type: number, exclusiveMinimum: 0, default: 10.0, description: "Scenes are scaled so the assembly's longest side is this many units (Assemble-Them-All's 10)."}
       max_triangles: {type: integer, minimum: 100, default: 2500, description: "Collision meshes with more triangles are decimated (first try this many faces)."}
-      max_decimation_error: {type: number, minimum: 0, default: 0.01, description: "Largest accepted Hausdorff error of a collision mesh decimated to max_triangles, fraction of the part's bounding-box diagonal; otherwise the original mesh is kept."}
+      max_decimation_error: {type: number, minimum: 0, default: 0.01, description: "Largest accepted Hausdorff error of a collision mesh decimated to max_triangles, fraction of the part's bounding-box diagonal, and never above 0.05 mm (sim.collision_mesh.MAX_ABS_ERROR, a quarter of the smallest clearance); otherwise the original mesh is kept."}
       max_substep_motion: {type: number, exclusiveMinimum: 0, default: 0.02, description: "Largest vertex motion per substep, simulation units; faster rollouts get more substeps."}
       collide_every: {type: integer, minimum: 1, default: 1, description: "Substeps between collision-detection passes."}
       xpbd_iterations: {type: integer, minimum: 1, default: 2, description: "XPBD constraint iterations per substep."}
@@ -470,7 +470,7 @@ properties:
         properties:
           stationary_rel: {type: number, minimum: 0, default: 0.0001, description: "Total motion below this x part length (and this many radians): stationary (the base)."}
           rotation_deg: {type: number, minimum: 0, default: 30.0, description: "Total rotation at least this: rotational (or insert+rotate)."}
-          insertion_part_rel: {type: number, minimum: 0, default: 0.5, description: "Translation while still overlapping the assembled parts at least this x part length: insertion (or insert+rotate)."}
+          insertion_part_rel: {type: number, minimum: 0, default: 0.5, description: "Translation while still overlapping the assembled parts at least this x part length, or this x the engaged depth (the overlap with them along the exit, when at least a tenth of the part length): insertion (or insert+rotate)."}
 
   classical:
     type: object
