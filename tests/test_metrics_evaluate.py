@@ -177,7 +177,7 @@ def test_evaluate_gt_sim_lists_exceptions(tables):
 
 
 def test_evaluate_refuses_unknown_config_keys(tables):
-    with pytest.raises(ValueError, match="unknown keys"):
+    with pytest.raises(ValueError, match=r"config section 'metrics': .*'pa_treshold' was unexpected"):
         run_evaluate(args_for(tables, config=json.dumps({"metrics": {"pa_treshold": 0.02}})))
 
 

@@ -10,16 +10,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from assemblybench.experiments import EXPERIMENT_METRICS
 from assemblybench.experiments.friction import (
-    EXPERIMENT_METRICS,
     friction_rows,
     offset_predictions,
     offset_trajectory,
-    postprocess_rows,
     sideways_direction,
     stuck_shares,
 )
-from assemblybench.experiments.postprocess import mean_point_shift
+from assemblybench.experiments.postprocess import mean_point_shift, postprocess_rows
 from assemblybench.io import schema
 
 

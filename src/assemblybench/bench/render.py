@@ -9,6 +9,7 @@ import trimesh
 
 from ..manuals.cameras import frame_camera, isometric_cameras
 from ..manuals.render import LineArtRenderer, LineStyle
+from . import BenchConfig
 
 
 def bench_scene(n_parts: int = 8, seed: int = 0) -> list[trimesh.Trimesh]:
@@ -54,12 +55,12 @@ def bench_render(
     return out
 
 
-def render_table(bench: dict):
+def render_table(bench: BenchConfig):
     """The bench-render table (metric, value) for the config's ``bench:`` section."""
     import pandas as pd
 
-    sizes = tuple(int(s) for s in bench.get("render_sizes", (224, 512)))
-    result = bench_render(sizes=sizes, n_diagrams=int(bench.get("render_diagrams", 16)))
+    sizes = tuple(int(s) for s in bench.render_sizes)
+    result = bench_render(sizes=sizes, n_diagrams=int(bench.render_diagrams))
     rows = [{"metric": "triangles in the scene", "value": result["n_triangles"]}]
     for size in sizes:
         rows += [{"metric": f"diagrams per second, {size} px", "value": result[f"diagrams_per_s_{size}"]},

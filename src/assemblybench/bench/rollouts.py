@@ -14,6 +14,7 @@ from pathlib import Path
 from ..sim.config import SimConfig
 from ..sim.rollout import RolloutTask, rollout, rollout_batch
 from ..sim.scenes import automate_task, final_error, peg_in_hole_task
+from . import BenchConfig
 
 
 def reference_scenes(real_assemblies: Path | None = None) -> dict[str, RolloutTask]:
@@ -76,7 +77,7 @@ def dataset_bench_scene(dataset_root: str, split: str | None):
     return name, task
 
 
-def rollouts_table(sim: SimConfig, bench: dict, dataset_root: str | None = None):
+def rollouts_table(sim: SimConfig, bench: BenchConfig, dataset_root: str | None = None):
     """The bench-rollouts table: the reference scenes (and a real insertion step of `dataset_root`)."""
     import pandas as pd
 
@@ -86,8 +87,8 @@ def rollouts_table(sim: SimConfig, bench: dict, dataset_root: str | None = None)
     if dataset_root:
         name, task = dataset_bench_scene(dataset_root, sim.split)
         scenes[f"dataset {name}"] = task
-    result = bench_rollouts(sim, scenes, n_single=int(bench.get("rollouts_single", 2)),
-                            n_batch=int(bench.get("rollouts_batch", 4)))
+    result = bench_rollouts(sim, scenes, n_single=int(bench.rollouts_single),
+                            n_batch=int(bench.rollouts_batch))
     table = pd.DataFrame([{"scene": scene, **values} for scene, values in result.items()])
     for col in ("single_rollouts_per_s", "batched_rollouts_per_s", "batch_speedup", "final_error_mm"):
         table[col] = table[col].map(lambda v: f"{v:.3g}")

@@ -42,7 +42,21 @@ def load_config(value: str) -> dict:
         if not path.exists():
             raise FileNotFoundError(f"{path}: config file not found")
         config = yaml.safe_load(path.read_text()) or {}
+    from snakemake.exceptions import WorkflowError
     from snakemake.utils import validate
 
-    validate(config, schema_path(), set_default=True)
+    try:
+        validate(config, schema_path(), set_default=True)
+    except WorkflowError as err:
+        raise ConfigError(_first_error(config) or str(err)) from None
     return config
+
+
+def _first_error(config: dict) -> str | None:
+    """The schema's first complaint about `config`, with the section it is in."""
+    import jsonschema
+
+    for error in jsonschema.Draft202012Validator(schema()).iter_errors(config):
+        where = ".".join(str(p) for p in error.absolute_path) or "top level"
+        return f"config section '{where}': {error.message}"
+    return None

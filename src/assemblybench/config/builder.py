@@ -17,6 +17,7 @@ from dataclasses import fields, is_dataclass
 # the model and simulator sections sit in modules that import torch or warp around them
 SECTIONS = {
     "dataset": "assemblybench.io.build:DatasetConfig",
+    "bench": "assemblybench.bench:BenchConfig",
     "planner": "assemblybench.planning.config:PlannerConfig",
     "trajectory": "assemblybench.planning.config:TrajectoryConfig",
     "trajectory.categories": "assemblybench.planning.config:CategoryConfig",

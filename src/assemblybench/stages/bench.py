@@ -65,7 +65,7 @@ def run_render(args) -> int:
     from ..bench.render import render_table
 
     log_to(args.log)
-    _write(render_table(load_config(args.config).get("bench", {})), args.out, "Diagram rendering speed")
+    _write(render_table(build_section(load_config(args.config), "bench")), args.out, "Diagram rendering speed")
     return 0
 
 
@@ -74,9 +74,9 @@ def run_rollouts(args) -> int:
 
     log_to(args.log)
     config = load_config(args.config)
-    bench = config.get("bench", {})
+    bench = build_section(config, "bench")
     table = rollouts_table(build_section(config, "sim"), bench, args.dataset)
-    _write(table, args.out, f"Rollout speed ({int(bench.get('rollouts_batch', 4))} worlds per batch)")
+    _write(table, args.out, f"Rollout speed ({bench.rollouts_batch} worlds per batch)")
     return 0
 
 
