@@ -69,3 +69,11 @@ def peg_dataset_factory():
         return trajectories
 
     return write
+
+
+@pytest.fixture(scope="session")
+def tiny_run(tmp_path_factory) -> Path:
+    """One finished run of the tiny workflow (config/test.yaml), shared by the tests that read one."""
+    from test_workflow import run_tiny
+
+    return run_tiny(tmp_path_factory.mktemp("tiny"))

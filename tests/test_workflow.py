@@ -50,10 +50,16 @@ def test_a_bad_config_key_fails_at_start_with_its_name(tmp_path):
     assert "n_points" in done.stdout + done.stderr
 
 
-@pytest.mark.slow
-def test_tiny_config_runs_end_to_end(tmp_path):
-    done = snakemake("--cores", "2", "--configfile", str(REPO / "config" / "test.yaml"), cwd=tmp_path)
+def run_tiny(cwd: Path) -> Path:
+    """The tiny workflow run to its end in `cwd`; returns `cwd`."""
+    done = snakemake("--cores", "2", "--configfile", str(REPO / "config" / "test.yaml"), cwd=cwd, timeout=3600)
     assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-4000:]
+    return cwd
+
+
+@pytest.mark.slow
+def test_tiny_config_runs_end_to_end(tiny_run):
+    tmp_path = tiny_run
     results = tmp_path / "results" / "test"
     assert (results / "report" / "index.html").stat().st_size > 10_000
     main = (results / "tables" / "main.md").read_text()

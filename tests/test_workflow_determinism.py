@@ -7,7 +7,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from test_workflow import REPO, snakemake
+from test_workflow import run_tiny
 
 # wall times measured by the run itself: the only columns allowed to differ between two runs
 TIMING_COLUMNS = {"plan_time_s", "time_s"}
@@ -36,13 +36,8 @@ def differences(a: dict[str, pd.DataFrame], b: dict[str, pd.DataFrame]) -> list[
 
 
 @pytest.mark.slow
-def test_two_runs_of_the_tiny_workflow_give_identical_tables(tmp_path):
-    runs = []
-    for name in ("first", "second"):
-        cwd = tmp_path / name
-        cwd.mkdir()
-        done = snakemake("--cores", "2", "--configfile", str(REPO / "config" / "test.yaml"), cwd=cwd, timeout=3600)
-        assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-4000:]
-        runs.append(tables(cwd / "results"))
-    assert len(runs[0]) > 100  # the dataset, manuals, predictions, rollouts, metrics and report tables
-    assert differences(*runs) == []
+def test_two_runs_of_the_tiny_workflow_give_identical_tables(tiny_run, tmp_path):
+    first = tables(tiny_run / "results")
+    second = tables(run_tiny(tmp_path) / "results")
+    assert len(first) > 100  # the dataset, manuals, predictions, rollouts, metrics and report tables
+    assert differences(first, second) == []
