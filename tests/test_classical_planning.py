@@ -14,11 +14,13 @@ import trimesh
 pytest.importorskip("ompl", reason="the classical baseline needs the PyPI package ompl")
 
 from assemblybench.baselines.classical import (  # noqa: E402
+    CHECKS_PER_SECOND,
     GOAL_NOT_RUN,
     OURS,
     ClassicalConfig,
     StepProblem,
     assembly_problems,
+    check_budget,
     free_start,
     ours_success,
     plan_motion,
@@ -138,7 +140,7 @@ def test_overlapping_goal_fails_both_planners_when_run():
     assert rows["RRT-Connect"]["goal_in_collision"]
     assert not rows["RRT-Connect"]["solved"] and rows["RRT-Connect"]["status"] == "Invalid goal"
     assert not rows["RRT"]["solved"] and rows["RRT"]["status"] == "Approximate solution"
-    assert rows["RRT"]["time_s"] >= 0.99  # searched until the limit
+    assert rows["RRT"]["n_checks"] >= check_budget(1)  # searched until the budget, whatever the machine's speed
 
 
 @pytest.mark.slow
@@ -180,7 +182,8 @@ def test_success_table_hand_made():
     steps = pd.DataFrame({
         "algorithm": ["RRT"] * 4 + ["RRT-Connect"] * 4,
         "solved": [True, True, False, False, True, False, False, False],
-        "time_s": [0.5, 3.0, 5.0, np.nan, 1.5, np.nan, 5.0, 5.0],
+        "time_s": [9.0, 0.1, 0.1, np.nan, 0.1, np.nan, 0.1, 0.1],  # wall times: ignored
+        "n_checks": [c * CHECKS_PER_SECOND for c in (0.5, 3.0, 5.0, 0, 1.5, 0, 5.0, 5.0)],
     })
     table = success_table(steps, [5, 1, 2], ["RRT", "RRT-Connect"])
     assert list(table.columns) == ["algorithm", "time_limit_s", "success_rate", "n"]
@@ -190,9 +193,9 @@ def test_success_table_hand_made():
 
 
 def test_ours_success_counts_failures():
-    table = ours_success(np.array([0.5, 1.5, 4.0, 40.0]), n_failed=1, time_limits_s=[1, 5, 120])
+    table = ours_success(4, n_failed=1, time_limits_s=[1, 5, 120])
     assert list(table.algorithm.unique()) == [OURS]
-    np.testing.assert_allclose(table.success_rate, [0.2, 0.6, 0.8])
+    np.testing.assert_allclose(table.success_rate, [0.8, 0.8, 0.8])  # within its expansion budget, not timed
     assert set(table.n) == {5}
 
 
@@ -304,8 +307,8 @@ def test_stage_writes_both_tables(tmp_path):
     assert list(success.algorithm) == ["RRT", "RRT", OURS, OURS]
     rrt = success[success.algorithm == "RRT"]
     assert list(rrt.n) == [2, 2] and rrt.success_rate.iloc[1] == 0.5
-    assert rrt.success_rate.iloc[0] == (0.5 if clear.time_s <= 0.5 else 0.0)
+    assert rrt.success_rate.iloc[0] == (0.5 if clear.n_checks <= check_budget(0.5) else 0.0)
     ours = success[success.algorithm == OURS]
-    # plan times 0.8 s and 30 s, plus one assembly the planner gave up on
-    np.testing.assert_allclose(ours.success_rate, [0.0, 1 / 3])
+    # two assemblies planned (their wall times 0.8 s and 30 s do not count), one the planner gave up on
+    np.testing.assert_allclose(ours.success_rate, [2 / 3, 2 / 3])
     assert list(ours.n) == [3, 3]

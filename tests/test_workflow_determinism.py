@@ -9,10 +9,9 @@ import pytest
 
 from test_workflow import run_tiny
 
-# wall times measured by the run itself: the only columns allowed to differ between two runs
+# wall times measured by the run itself: the only columns allowed to differ between two runs (nothing
+# computed from them is: the classical success shares are of check and expansion budgets, not of seconds)
 TIMING_COLUMNS = {"plan_time_s", "time_s"}
-# columns computed from a wall time: the share of classical planner runs done within each time limit
-TIMED_COLUMNS = {"test/classical/success.parquet": {"success_rate"}}
 
 
 def tables(root: Path) -> dict[str, pd.DataFrame]:
@@ -26,8 +25,7 @@ def differences(a: dict[str, pd.DataFrame], b: dict[str, pd.DataFrame]) -> list[
     if set(a) != set(b):
         out.append(f"tables only in one run: {sorted(set(a) ^ set(b))}")
     for name in sorted(set(a) & set(b)):
-        timed = TIMING_COLUMNS | TIMED_COLUMNS.get(name, set())
-        x, y = (t.drop(columns=[c for c in t.columns if c in timed]) for t in (a[name], b[name]))
+        x, y = (t.drop(columns=[c for c in t.columns if c in TIMING_COLUMNS]) for t in (a[name], b[name]))
         try:
             pd.testing.assert_frame_equal(x, y, check_exact=True)
         except AssertionError as err:

@@ -29,14 +29,19 @@ Problem of one step s (setting ``gt_order``: the true part order):
 
 Step 0 (the base part) has no earlier part to collide with and is not planned.
 
-Timing: each planner runs once per step with the largest time limit and we
-record the time of its first exact solution; "solved within t" is
-``solved and time_s <= t``. This equals running once per limit because RRT and
-RRT-Connect stop at their first solution and, with OMPL's RNG seeded per step
-(``ompl.util.RNG.setSeed``), draw the same samples whatever the limit: the run
-with limit t is a prefix of the run with the largest limit (up to timing noise
-of the machine). Approximate solutions (RRT's nearest state at the timeout)
-do not count.
+Budgets, not wall times: a result must not depend on the machine's speed, so a
+limit of t seconds is a budget of ``t x CHECKS_PER_SECOND`` state validity checks
+(a nominal rate, of the order of this scene checker's on one core). Each planner
+runs once per step until its first exact solution or the largest budget, stopped
+by a termination condition that counts the scene's checks (plus a wall-clock
+safety net of ``SAFETY_FACTOR`` x the largest limit, which only a much slower
+machine reaches; such a step's status says so), and "solved within t" is
+``solved and n_checks <= t x CHECKS_PER_SECOND``. With OMPL's RNG seeded per step
+(``ompl.util.RNG.setSeed``) RRT and RRT-Connect draw the same samples whatever
+the budget, so the run with budget t is a prefix of the run with the largest one
+and the table is the same on every machine. The planner time (``time_s``) is kept
+in the per-step table as a measurement only. Approximate solutions (RRT's nearest
+state when stopped) do not count.
 
 A goal in collision admits no exact path (OMPL's motion validator checks a
 motion's end state): RRT-Connect keeps trying to sample a valid goal until the
@@ -44,12 +49,16 @@ limit, then answers ``Invalid goal``; RRT searches until the limit and returns
 an approximate solution. With ``run_on_invalid_goal = False`` such steps are
 recorded as unsolved without running the planners (status ``goal in collision
 (not run)``), which changes no number and saves up to the largest limit per
-step and planner. Worst-case time budget: n_steps x max(time_limits_s) x
+step and planner (RRT-Connect, waiting for a valid goal sample, checks nothing
+and so waits for the wall-clock safety net). Worst-case time budget: n_steps x max(time_limits_s) x
 n_planners (default 20 x 5 s x 2 = 200 s; paper scale every test step x 120 s x 2).
 
-Our planner: the share of assemblies whose ``plan_time_s`` (assemblies table)
-is at most t; assemblies the planner gave up on (``planner:`` rejects of the
-dataset stage) count as unsolved.
+Our planner: the share of assemblies it planned within its own deterministic
+budget (``planning.max_expansions`` segment simulations per assembly, counted,
+not timed), the same share in every limit's column: the dataset keeps no
+expansion count per assembly, and its ``plan_time_s`` is a wall time, reported
+only by the bench tables. Assemblies the planner gave up on (``planner:``
+rejects of the dataset stage) count as unsolved.
 """
 
 from __future__ import annotations
@@ -71,6 +80,11 @@ RRT_CONNECT = "RRT-Connect"
 OURS = "Ours (disassembly planner)"
 EXACT = "Exact solution"
 GOAL_NOT_RUN = "goal in collision (not run)"
+# validity checks per second of a time limit: limits are check budgets (see the module docstring)
+CHECKS_PER_SECOND = 100_000
+# wall-clock safety net of a planner run, x the largest limit (reached only on a far slower machine)
+SAFETY_FACTOR = 3.0
+SAFETY_NET = "stopped by the wall-clock safety net"
 
 
 @dataclass(frozen=True)
@@ -105,6 +119,15 @@ class ClassicalConfig:
     def max_time_s(self) -> float:
         return max(self.time_limits_s)
 
+    @property
+    def max_checks(self) -> int:
+        return check_budget(self.max_time_s)
+
+
+def check_budget(time_limit_s: float) -> int:
+    """The validity checks a limit of `time_limit_s` seconds allows."""
+    return int(round(float(time_limit_s) * CHECKS_PER_SECOND))
+
 
 def planner_classes() -> dict[str, Callable]:
     from ompl import geometric as og
@@ -117,8 +140,8 @@ def planner_classes() -> dict[str, Callable]:
 
 @dataclass
 class PlanOutcome:
-    solved: bool  # an exact solution within the time limit
-    time_s: float  # planner computation time (the first solution's when solved)
+    solved: bool  # an exact solution within the check budget
+    time_s: float  # planner computation time (the first solution's when solved); a measurement only
     status: str  # OMPL's planner status
     n_checks: int  # state validity checks
     path: np.ndarray = field(default_factory=lambda: np.zeros((0, 7)))  # (n, 7) poses when solved
@@ -142,12 +165,16 @@ def _state_pose(state) -> np.ndarray:
 
 
 def plan_motion(scene: MeshScene, start: np.ndarray, goal: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                planner: str, time_limit_s: float, seed: int, segment_length: float, radius: float) -> PlanOutcome:
+                planner: str, time_limit_s: float, seed: int, segment_length: float, radius: float,
+                max_checks: int | None = None) -> PlanOutcome:
     """Run one OMPL planner from pose `start` to pose `goal` in SE(3) among `scene`'s fixed parts.
 
     `lo`, `hi`: translation bounds (metres); `segment_length`: longest motion
     (metric |dt| + radius * angle) between validity checks; `seed`: OMPL's
-    global seed, set before the problem's samplers exist.
+    global seed, set before the problem's samplers exist. The run stops at its
+    first exact solution, after `max_checks` validity checks (default
+    ``check_budget(time_limit_s)``: deterministic) or, as a safety net only,
+    after ``SAFETY_FACTOR`` x `time_limit_s` seconds.
     """
     from ompl import base as ob
     from ompl import geometric as og
@@ -178,12 +205,19 @@ def plan_motion(scene: MeshScene, start: np.ndarray, goal: np.ndarray, lo: np.nd
     _set_state(goal_state, goal)
     setup.setStartAndGoalStates(start_state, goal_state)
     setup.setPlanner(planner_classes()[planner](info))
-    status = setup.solve(float(time_limit_s))
+    budget = check_budget(time_limit_s) if max_checks is None else int(max_checks)
+    spent = ob.PlannerTerminationCondition(lambda: scene.n_checks - n_checks_before >= budget)
+    wall = ob.timedPlannerTerminationCondition(SAFETY_FACTOR * float(time_limit_s))
+    status = setup.solve(ob.plannerOrTerminationCondition(spent, wall))
     status_text = str(status.asString()) if hasattr(status, "asString") else str(status)
-    solved = status_text == EXACT and setup.haveExactSolutionPath()
+    n_checks = scene.n_checks - n_checks_before
+    if n_checks < budget and status_text not in (EXACT, "Invalid goal", "Invalid start") and wall():
+        status_text = f"{status_text} ({SAFETY_NET})"
+    # a solution found in the iteration that crossed the budget is past it
+    solved = status_text == EXACT and setup.haveExactSolutionPath() and n_checks <= budget
     path = np.array([_state_pose(s) for s in setup.getSolutionPath().getStates()]) if solved else np.zeros((0, 7))
     return PlanOutcome(solved=bool(solved), time_s=float(setup.getLastPlanComputationTime()), status=status_text,
-                       n_checks=scene.n_checks - n_checks_before, path=path)
+                       n_checks=n_checks, path=path)
 
 
 def translation_bounds(points: np.ndarray, margin_rel: float) -> tuple[np.ndarray, np.ndarray]:
@@ -276,7 +310,8 @@ def step_rows(problem: StepProblem, cfg: ClassicalConfig, models: dict | None = 
         if goal_hit and not cfg.run_on_invalid_goal:
             outcome = PlanOutcome(solved=False, time_s=float("nan"), status=GOAL_NOT_RUN, n_checks=0)
         else:
-            outcome = plan_motion(scene, start, problem.goal, lo, hi, planner, cfg.max_time_s, seed, segment, radius)
+            outcome = plan_motion(scene, start, problem.goal, lo, hi, planner, cfg.max_time_s, seed, segment, radius,
+                                  max_checks=cfg.max_checks)
         rows.append({**base, "algorithm": planner, "solved": outcome.solved, "time_s": outcome.time_s,
                      "status": outcome.status, "n_checks": int(outcome.n_checks)})
     return rows
@@ -360,9 +395,8 @@ def evaluate_classical(dataset, predictions: pd.DataFrame, cfg: ClassicalConfig,
         bar.close()
     steps = pd.DataFrame(out, columns=STEP_COLUMNS)
     success = success_table(steps, cfg.time_limits_s, cfg.planners)
-    planned = dataset.assemblies.plan_time_s.to_numpy(float)
     n_failed = planner_failures(dataset.root / "rejects.parquet")
-    success = pd.concat([success, ours_success(planned, n_failed, cfg.time_limits_s)], ignore_index=True)
+    success = pd.concat([success, ours_success(len(dataset.assemblies), n_failed, cfg.time_limits_s)], ignore_index=True)
     return success, steps
 
 
@@ -401,27 +435,30 @@ def select_steps(predictions: pd.DataFrame, assembly_ids: list[str] | None, max_
 
 
 def success_table(steps: pd.DataFrame, time_limits_s, planners) -> pd.DataFrame:
-    """Share of steps each planner solved within each limit: solved and time_s <= t, over all its steps."""
+    """Share of steps each planner solved within each limit's check budget: solved and
+    n_checks <= check_budget(t), over all its steps (no wall time enters)."""
     rows = []
     for planner in planners:
         mine = steps[steps.algorithm == planner]
         solved = mine.solved.to_numpy(bool)
-        times = mine.time_s.to_numpy(float)
+        checks = mine.n_checks.to_numpy(np.int64)
         for t in sorted(time_limits_s):
-            hit = solved & (times <= t)
+            hit = solved & (checks <= check_budget(t))
             rows.append({"algorithm": planner, "time_limit_s": float(t),
                          "success_rate": float(hit.mean()) if len(mine) else float("nan"), "n": int(len(mine))})
     return pd.DataFrame(rows, columns=["algorithm", "time_limit_s", "success_rate", "n"])
 
 
-def ours_success(plan_times_s: np.ndarray, n_failed: int, time_limits_s) -> pd.DataFrame:
-    """Share of assemblies our planner finished within each limit; `n_failed` assemblies it gave up on count as unsolved."""
-    times = np.asarray(plan_times_s, float)
-    n = len(times) + int(n_failed)
-    rows = [{"algorithm": OURS, "time_limit_s": float(t), "success_rate": float((times <= t).sum() / n) if n else float("nan"),
+def ours_success(n_planned: int, n_failed: int, time_limits_s) -> pd.DataFrame:
+    """Share of assemblies our planner planned within its expansion budget (`n_planned` of
+    `n_planned` + `n_failed`), one row per limit with the same share: its budget is
+    counted in expansions, not seconds, and no per-assembly count is kept to cut it finer."""
+    n = int(n_planned) + int(n_failed)
+    rows = [{"algorithm": OURS, "time_limit_s": float(t), "success_rate": float(n_planned / n) if n else float("nan"),
              "n": int(n)} for t in sorted(time_limits_s)]
     return pd.DataFrame(rows, columns=["algorithm", "time_limit_s", "success_rate", "n"])
 
 
 __all__ = ["ClassicalConfig", "assembly_problems", "evaluate_classical", "PlanOutcome", "StepProblem", "plan_motion", "step_rows", "invalid_rows", "select_steps", "free_start",
-           "success_table", "ours_success", "translation_bounds", "step_seed", "RRT", "RRT_CONNECT", "OURS"]
+           "success_table", "ours_success", "translation_bounds", "step_seed", "check_budget", "CHECKS_PER_SECOND", "RRT",
+           "RRT_CONNECT", "OURS"]

@@ -19,16 +19,19 @@ CATEGORIES = ["stationary", "translational", "rotational", "insertion", "insert+
 PAPER = {
     "assemblies": "2789", "parts per assembly (mean)": "6.7", "parts per assembly (range)": "2-20",
     "rotational parts (%)": "5.84", "insertion parts (%)": "5.42", "insert+rotate parts": "58",
-    "planning time per assembly, mean (s)": "6.7 (ATA)", "planned within 30 s (%)": "57.5 (ATA)",
 }
+# Results are what a run computes, not how fast: the planner's wall times (the paper's "6.7 s mean, 57.5 % within
+# 30 s" for ATA) are beside ours in the bench tables (bench/dataset.py), not here
 
 
 def dataset_statistics(assemblies: pd.DataFrame, steps: pd.DataFrame, rejects: pd.DataFrame) -> pd.DataFrame:
-    """One row per statistic: ours beside the paper's where it reports one."""
+    """One row per statistic: ours beside the paper's where it reports one. No wall time enters: the planned
+    share is of the assemblies the planner tried (accepted + ``planner:`` rejects), within its expansion budget."""
     n = assemblies.n_parts
     shares = steps.category.value_counts()
     total = max(len(steps), 1)
-    t = assemblies.plan_time_s
+    planner_failed = rejects[rejects.reason.astype(str).str.startswith("planner:")].assembly_id.nunique()
+    n_tried = len(assemblies) + int(planner_failed)
     rows = {
         "assemblies": f"{len(assemblies)}",
         "rejected assemblies": f"{rejects.assembly_id.nunique()}",
@@ -38,10 +41,8 @@ def dataset_statistics(assemblies: pd.DataFrame, steps: pd.DataFrame, rejects: p
         "splits (train/val/test)": "/".join(str(int((assemblies.split == s).sum())) for s in ("train", "val", "test")),
         **{f"{c} parts (%)": f"{100 * shares.get(c, 0) / total:.2f}" for c in CATEGORIES},
         "insert+rotate parts": f"{int(shares.get('insert+rotate', 0))}",
-        "planning time per assembly, mean (s)": f"{t.mean():.2f}" if len(t) else "",
-        "planning time per assembly, median (s)": f"{t.median():.2f}" if len(t) else "",
-        "planning time per assembly, 90th pct (s)": f"{t.quantile(0.9):.2f}" if len(t) else "",
-        "planned within 30 s (%)": f"{100 * (t <= 30).mean():.1f}" if len(t) else "",
+        # counted in expansions, so the same on every machine; planning wall times are in the bench tables
+        "planned within the expansion budget (%)": f"{100 * len(assemblies) / n_tried:.1f}" if n_tried else "",
     }
     return pd.DataFrame({"statistic": list(rows), "ours": list(rows.values()),
                          "paper": [PAPER.get(k, "") for k in rows]})

@@ -22,8 +22,12 @@ TABLES = {
                       "failed rollouts as inf; the sanity baselines below."),
     "masked_diagrams": ("Masked step diagrams (GT part order)", "Up to 2 step diagrams masked, text kept; ours (paper). "
                         "The sanity baselines read no diagram."),
-    "classical_planning": ("Classical motion planning", "Share of tasks with any plan returned within the time limit, "
-                           "from AssemblyDyno's predicted final poses; ours (paper), %."),
+    "classical_planning": ("Classical motion planning", "Share of tasks with any plan returned within the limit, "
+                           "from AssemblyDyno's predicted final poses; ours (paper), %. Ours are budgets, not wall "
+                           "times, so the table is the same on every machine: RRT / RRT-Connect get t x 100,000 state "
+                           "validity checks for a limit of t s; our disassembly planner's row is its share planned "
+                           "within its expansion budget (planning.max_expansions), the same in every column. "
+                           "Wall times are in the bench tables."),
     "simulator_sanity": ("Simulator sanity checks", "Ground-truth trajectories replayed in the simulator, the friction "
                          "ablation, and physics post-processing of predicted final poses."),
     "simulator_settings": ("Simulator settings", "The simulator's most important parameters; ours beside the paper's."),
