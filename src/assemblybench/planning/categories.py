@@ -15,11 +15,12 @@ For a path of T displacements (assembly order, D[T-1] the assembled pose), with
 
 Category:
 - ``stationary``     τ < stationary_rel ℓ and θ < stationary_rel rad   (the base)
-- ``insert+rotate``  inserted and θ >= rotation_deg
-- ``insertion``      inserted: e >= insertion_part_rel ℓ (it slides along the others at least half
+- ``insert+rotate``  θ >= rotation_deg and e >= insertion_part_rel ℓ   (a long insertion with a turn)
+- ``rotational``     θ >= rotation_deg otherwise                       (a twist, bayonet, screw: the
+                     short lift out of its slot after the turn does not make it an insertion)
+- ``insertion``      no turn, and e >= insertion_part_rel ℓ (it slides along the others at least half
                      its length: a washer onto a bolt), or d >= MIN_DEPTH_REL ℓ and
                      e >= insertion_part_rel d (it slides out over most of the depth it sits in them)
-- ``rotational``     θ >= rotation_deg                                  (a twist, bayonet, screw)
 - ``translational``  anything else                                      (a short straight or L move)
 
 A plug 16 mm deep in its socket is inserted whatever the length of its handle
@@ -67,12 +68,12 @@ def categorize(path: np.ndarray, part_extent, config: CategoryConfig | None = No
         return "stationary"
     engaged = tau if engaged_length is None else float(engaged_length)
     depth = length if engaged_depth is None else float(engaged_depth)
-    inserted = engaged >= cfg.insertion_part_rel * min(length, depth if depth >= MIN_DEPTH_REL * length else length)
-    rotated = theta >= np.deg2rad(cfg.rotation_deg)
-    if inserted and rotated:
-        return "insert+rotate"
-    if inserted:
+    slid_long = engaged >= cfg.insertion_part_rel * length
+    slid_deep = depth >= MIN_DEPTH_REL * length and engaged >= cfg.insertion_part_rel * depth
+    if theta >= np.deg2rad(cfg.rotation_deg):
+        # a twist that then lifts out of its short slot (bayonet, cap) stays a twist: only a long
+        # insertion with a turn is insert+rotate (the paper's rare "long insertion and rotation")
+        return "insert+rotate" if slid_long else "rotational"
+    if slid_long or slid_deep:
         return "insertion"
-    if rotated:
-        return "rotational"
     return "translational"
