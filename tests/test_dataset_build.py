@@ -18,7 +18,7 @@ def built(tmp_path_factory, real_assemblies):
     shutil.copytree(real_assemblies / "automate_00007", root / "automate_00007")
     shutil.copytree(real_assemblies / "ikea_desk_alex", root / "ikea_desk_alex")  # two open meshes
     cfg = DatasetConfig(n_assemblies=3, families=["bolted_plates", "bayonet"], n_points=200, workers=1,
-                        imports=[{"path": str(root / "automate_00007")}, {"path": str(root / "ikea_desk_alex")}])
+                        imports=[{"path": str(root)}])  # one folder of two assemblies: the rejected one is a rejects row
     out = tmp_path_factory.mktemp("dataset")
     counts = build_dataset(cfg, PlannerConfig(), TrajectoryConfig(), seed=0, out_dir=out)
     return out, counts

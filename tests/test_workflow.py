@@ -77,12 +77,12 @@ def test_tiny_config_runs_end_to_end(tiny_run):
 
 
 def test_every_rule_logs_through_its_commands_log_option():
-    """One log convention: a rule with a shell command passes `--log {log}`, never a redirection."""
+    """One log convention: a rule with a shell command passes `--log {log:q}`, never a redirection."""
     for path in sorted((REPO / "workflow" / "rules").glob("*.smk")):
         for rule in path.read_text().split("\nrule ")[1:]:
             name, body = rule.split(":", 1)
             if "shell:" not in body:
                 continue  # a target only
             shell = body.split("shell:", 1)[1]
-            assert "--log {log}" in shell, f"{path.name}: rule {name} passes no --log {{log}}"
+            assert "--log {log:q}" in shell, f"{path.name}: rule {name} passes no --log {{log:q}}"
             assert not any(s in shell for s in ("2>", "| tee", "> {log}")), f"{path.name}: rule {name} redirects its log"

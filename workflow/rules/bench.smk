@@ -15,8 +15,8 @@ rule bench_dataset:
         n=config["bench"]["dataset_assemblies"],
     threads: 2
     shell:
-        "assemblybench bench-dataset --config {params.config:q} --n {params.n} --workers {threads} "
-        "--out {output.table} --log {log}"
+        "assemblybench bench-dataset --config {params.config:q} --n {params.n:q} --workers {threads} "
+        "--out {output.table:q} --log {log:q}"
 
 
 rule bench_render:
@@ -31,7 +31,7 @@ rule bench_render:
         config=stage_config("bench"),
         code=stage_digest("bench-render"),
     shell:
-        "assemblybench bench-render --config {params.config:q} --out {output.table} --log {log}"
+        "assemblybench bench-render --config {params.config:q} --out {output.table:q} --log {log:q}"
 
 
 rule bench_rollouts:
@@ -49,7 +49,7 @@ rule bench_rollouts:
         code=stage_digest("bench-rollouts"),
         dataset=DATASET,
     shell:
-        "assemblybench bench-rollouts --dataset {params.dataset} --config {params.config:q} --out {output.table} --log {log}"
+        "assemblybench bench-rollouts --dataset {params.dataset:q} --config {params.config:q} --out {output.table:q} --log {log:q}"
 
 
 rule bench_training:
@@ -65,7 +65,7 @@ rule bench_training:
         code=stage_digest("bench-training"),
     threads: 2
     shell:
-        "assemblybench bench-training --config {params.config:q} --threads {threads} --out {output.table} --log {log}"
+        "assemblybench bench-training --config {params.config:q} --threads {threads} --out {output.table:q} --log {log:q}"
 
 
 rule bench:

@@ -1,16 +1,17 @@
 # Everything that is not a rule: config validation, paths, and small helpers.
 import json
 import os
+import re
 
-import pandas as pd
-from snakemake.utils import Paramspace, validate
+from snakemake.utils import validate
 
-from assemblybench.config import schema_path
+from assemblybench.config import check_splits, import_files, schema_path
 from assemblybench.config.digest import stage_digest
-from assemblybench.models.config import load_variant
+from assemblybench.models.config import load_variants
 
 # the package's own schema (src/assemblybench/config/config.schema.yaml): the stages check against it too
 validate(config, schema=schema_path(), set_default=True)
+check_splits(config["dataset"]["splits"])  # before any assembly is planned
 
 NAME = config["name"]
 RESULTS = f"results/{NAME}"
@@ -21,10 +22,12 @@ DATASET_TABLES = [f"{DATASET}/{t}.parquet" for t in ("assemblies", "parts", "poi
 
 
 # One row per model variant (ablations, sensitivity, baselines): config/variants.tsv.
+# Every row is checked here, when the workflow is parsed (a bad row is an error naming
+# the row and the column), and names are restricted to [A-Za-z0-9_-]+: they become
+# wildcards, file paths and command-line arguments.
 VARIANTS_FILE = os.path.normpath(os.path.join(workflow.current_basedir, "..", "..", config["variants"]))
-variant_space = Paramspace(pd.read_csv(VARIANTS_FILE, sep="\t", dtype=str, keep_default_na=False))
-VARIANT_NAMES = list(variant_space.dataframe["name"])
-VARIANTS = {name: load_variant(VARIANTS_FILE, name) for name in VARIANT_NAMES}
+VARIANTS = load_variants(VARIANTS_FILE, mask_steps=config["features"]["mask_steps"])
+VARIANT_NAMES = list(VARIANTS)
 SETTINGS = ["standard", "gt_order"]
 # variants that agree on everything the order model sees share one order model,
 # trained by the first of them; the sanity baselines (model origin_identity, mean_pose)
@@ -37,7 +40,7 @@ for _name, _key in ORDER_OF_VARIANT.items():
 
 
 wildcard_constraints:
-    variant="|".join(VARIANT_NAMES),
+    variant="|".join(map(re.escape, VARIANT_NAMES)),
     setting="standard|gt_order",
 
 
@@ -48,7 +51,12 @@ wildcard_constraints:
 FRICTION_TABLE = f"{RESULTS}/tables/friction.parquet"
 POSTPROCESS_TABLE = f"{RESULTS}/tables/postprocess.parquet"
 CLASSICAL_TABLE = f"{RESULTS}/classical/success.parquet"
-REPORT_EXTRA_INPUTS = {"friction": FRICTION_TABLE, "classical": CLASSICAL_TABLE}
+# the classical planners start from the predictions of this row of the variants table;
+# a table without it leaves the classical table out of the report ("not run")
+CLASSICAL_VARIANT = "assemblydyno"
+REPORT_EXTRA_INPUTS = {"friction": FRICTION_TABLE}
+if CLASSICAL_VARIANT in VARIANT_NAMES:
+    REPORT_EXTRA_INPUTS["classical"] = CLASSICAL_TABLE
 if config["sim_experiments"]["postprocess_variant"] in VARIANT_NAMES:
     REPORT_EXTRA_INPUTS["postprocess"] = POSTPROCESS_TABLE
 

@@ -1,4 +1,8 @@
+# The files of every import folder are inputs: a mesh repaired (or added) in place rebuilds
+# the dataset, and the build's cache re-imports the folders whose files changed.
 rule dataset_build:
+    input:
+        imports=lambda wildcards: import_files(config["dataset"]["imports"]),
     output:
         DATASET_TABLES,
     log:
@@ -11,7 +15,7 @@ rule dataset_build:
         out=DATASET,
     threads: config["dataset"]["workers"]
     shell:
-        "assemblybench dataset --config {params.config:q} --workers {threads} --out {params.out} --log {log}"
+        "assemblybench dataset --config {params.config:q} --workers {threads} --out {params.out:q} --log {log:q}"
 
 
 rule dataset_stats:
@@ -30,5 +34,5 @@ rule dataset_stats:
         code=stage_digest("dataset-stats"),
         dataset=DATASET,
     shell:
-        "assemblybench dataset-stats --dataset {params.dataset} --table {output.table} --csv {output.csv} "
-        "--figure {output.figure} --log {log}"
+        "assemblybench dataset-stats --dataset {params.dataset:q} --table {output.table:q} --csv {output.csv:q} "
+        "--figure {output.figure:q} --log {log:q}"

@@ -25,11 +25,11 @@ rule evaluate_variant:
         config=stage_config("metrics", sim_subset=True),  # simulated metrics over the simulated subset
         code=stage_digest("evaluate"),
         dataset=DATASET,
-        rollouts=lambda wildcards, input: f"--rollouts {input.rollouts}" if hasattr(input, "rollouts") else "",
+        rollouts=lambda wildcards, input: ["--rollouts", input.rollouts] if hasattr(input, "rollouts") else [],
     shell:
-        "assemblybench evaluate --dataset {params.dataset} --predictions {input.predictions} "
-        "{params.rollouts} --variant {wildcards.variant} --setting {wildcards.setting} "
-        "--out {output.metrics} --failures {output.failures} --config {params.config:q} --log {log}"
+        "assemblybench evaluate --dataset {params.dataset:q} --predictions {input.predictions:q} "
+        "{params.rollouts:q} --variant {wildcards.variant:q} --setting {wildcards.setting:q} "
+        "--out {output.metrics:q} --failures {output.failures:q} --config {params.config:q} --log {log:q}"
 
 
 rule evaluate_gt_sim:
@@ -48,8 +48,8 @@ rule evaluate_gt_sim:
         code=stage_digest("evaluate-gt-sim"),
         dataset=DATASET,
     shell:
-        "assemblybench evaluate-gt-sim --dataset {params.dataset} --rollouts {input.rollouts} "
-        "--out {output.metrics} --exceptions {output.exceptions} --config {params.config:q} --log {log}"
+        "assemblybench evaluate-gt-sim --dataset {params.dataset:q} --rollouts {input.rollouts:q} "
+        "--out {output.metrics:q} --exceptions {output.exceptions:q} --config {params.config:q} --log {log:q}"
 
 
 rule evaluate_text_effect:
@@ -66,5 +66,5 @@ rule evaluate_text_effect:
         config=stage_config("metrics"),
         code=stage_digest("evaluate-text-effect"),
     shell:
-        "assemblybench evaluate-text-effect --full {input.full} --ablation {input.ablation} "
-        "--out {output} --config {params.config:q} --log {log}"
+        "assemblybench evaluate-text-effect --full {input.full:q} --ablation {input.ablation:q} "
+        "--out {output:q} --config {params.config:q} --log {log:q}"

@@ -21,5 +21,5 @@ rule features_encode:
         up_axis=config["manuals"]["up_axis"],
     threads: 2
     shell:
-        "assemblybench features --dataset {params.dataset} --manuals {params.manuals} --out {params.out} "
-        "--up-axis {params.up_axis} --config {params.config:q} --threads {threads} --log {log}"
+        "assemblybench features --dataset {params.dataset:q} --manuals {params.manuals:q} --out {params.out:q} "
+        "--up-axis {params.up_axis:q} --config {params.config:q} --threads {threads} --log {log:q}"

@@ -35,9 +35,9 @@ rule predict_train_split:
         dataset=DATASET,
     threads: 1
     shell:
-        "assemblybench predict --variant {wildcards.variant} {params.models} --features {params.features} "
-        "--dataset {params.dataset} --variants {params.variants} --split train --config {params.config:q} "
-        "--out {output} --threads {threads} --log {log}"
+        "assemblybench predict --variant {wildcards.variant:q} {params.models:q} --features {params.features:q} "
+        "--dataset {params.dataset:q} --variants {params.variants:q} --split train --config {params.config:q} "
+        "--out {output:q} --threads {threads} --log {log:q}"
 
 
 rule evaluate_train_split:
@@ -56,8 +56,8 @@ rule evaluate_train_split:
         code=stage_digest("evaluate"),
         dataset=DATASET,
     shell:
-        "assemblybench evaluate --dataset {params.dataset} --predictions {input.predictions} --variant {wildcards.variant} "
-        "--setting gt_order --out {output.metrics} --failures {output.failures} --config {params.config:q} --log {log}"
+        "assemblybench evaluate --dataset {params.dataset:q} --predictions {input.predictions:q} --variant {wildcards.variant:q} "
+        "--setting gt_order --out {output.metrics:q} --failures {output.failures:q} --config {params.config:q} --log {log:q}"
 
 
 rule evaluate_static:
@@ -77,8 +77,8 @@ rule evaluate_static:
         code=stage_digest("evaluate"),
         dataset=DATASET,
     shell:
-        "assemblybench evaluate --dataset {params.dataset} --predictions {input.predictions} --variant {wildcards.variant} "
-        "--setting gt_order --out {output.metrics} --failures {output.failures} --config {params.config:q} --log {log}"
+        "assemblybench evaluate --dataset {params.dataset:q} --predictions {input.predictions:q} --variant {wildcards.variant:q} "
+        "--setting gt_order --out {output.metrics:q} --failures {output.failures:q} --config {params.config:q} --log {log:q}"
 
 
 rule fit_table:
@@ -95,11 +95,11 @@ rule fit_table:
     params:
         config=stage_config("metrics"),
         code=stage_digest("fit-table"),
-        train=lambda wildcards, input: " ".join(f"{v}={p}" for v, p in zip(VARIANT_NAMES, input.train)),
-        test=lambda wildcards, input: " ".join(f"{v}={p}" for v, p in zip(VARIANT_NAMES, input.test)),
+        train=lambda wildcards, input: [f"{v}={p}" for v, p in zip(VARIANT_NAMES, input.train)],
+        test=lambda wildcards, input: [f"{v}={p}" for v, p in zip(VARIANT_NAMES, input.test)],
     shell:
-        "assemblybench fit-table --train {params.train} --test {params.test} --out-md {output.md} "
-        "--out-csv {output.csv} --config {params.config:q} --log {log}"
+        "assemblybench fit-table --train {params.train:q} --test {params.test:q} --out-md {output.md:q} "
+        "--out-csv {output.csv:q} --config {params.config:q} --log {log:q}"
 
 
 def scaling_train_config(wildcards):
@@ -132,9 +132,9 @@ rule scaling_train:
         gpus=TRAIN_GPUS,
         gres=f"gpu:{TRAIN_GPUS}",
     shell:
-        "{TRAIN_LAUNCH} train --model trajectory --variant {wildcards.variant} --features {params.features} "
-        "--dataset {params.dataset} --out {params.out} --config {params.config:q} --variants {params.variants} "
-        "--threads {threads} --log {log}"
+        "{TRAIN_LAUNCH} train --model trajectory --variant {wildcards.variant:q} --features {params.features:q} "
+        "--dataset {params.dataset:q} --out {params.out:q} --config {params.config:q} --variants {params.variants:q} "
+        "--threads {threads} --log {log:q}"
 
 
 rule scaling_predict:
@@ -157,9 +157,9 @@ rule scaling_predict:
         dataset=DATASET,
     threads: 1
     shell:
-        "assemblybench predict --variant {wildcards.variant} --order-model {input.order} --trajectory-model "
-        "{input.trajectory} --features {params.features} --dataset {params.dataset} --variants {params.variants} "
-        "--config {params.config:q} --out {output} --threads {threads} --log {log}"
+        "assemblybench predict --variant {wildcards.variant:q} --order-model {input.order:q} --trajectory-model "
+        "{input.trajectory:q} --features {params.features:q} --dataset {params.dataset:q} --variants {params.variants:q} "
+        "--config {params.config:q} --out {output:q} --threads {threads} --log {log:q}"
 
 
 rule scaling_evaluate:
@@ -178,8 +178,8 @@ rule scaling_evaluate:
         code=stage_digest("evaluate"),
         dataset=DATASET,
     shell:
-        "assemblybench evaluate --dataset {params.dataset} --predictions {input.predictions} --variant {wildcards.variant} "
-        "--setting gt_order --out {output.metrics} --failures {output.failures} --config {params.config:q} --log {log}"
+        "assemblybench evaluate --dataset {params.dataset:q} --predictions {input.predictions:q} --variant {wildcards.variant:q} "
+        "--setting gt_order --out {output.metrics:q} --failures {output.failures:q} --config {params.config:q} --log {log:q}"
 
 
 SCALING_RUNS = [(n, v) for v in SCALING["variants"] for n in SCALING["sizes"]]
@@ -200,12 +200,12 @@ rule scaling_table:
     params:
         config=stage_config("metrics"),
         code=stage_digest("scaling-table"),
-        runs=lambda wildcards, input: " ".join(f"{n}:{v}={p}" for (n, v), p in zip(SCALING_RUNS, input.runs)),
-        baselines=lambda wildcards, input: " ".join(f"{b}={p}" for b, p in zip(SCALING["baselines"], input.baselines)),
+        runs=lambda wildcards, input: [f"{n}:{v}={p}" for (n, v), p in zip(SCALING_RUNS, input.runs)],
+        baselines=lambda wildcards, input: [f"{b}={p}" for b, p in zip(SCALING["baselines"], input.baselines)],
         figure=lambda wildcards, output: os.path.splitext(output.png)[0],
     shell:
-        "assemblybench scaling-table --run {params.runs} --baseline {params.baselines} --out-csv {output.csv} "
-        "--figure {params.figure} --config {params.config:q} --log {log}"
+        "assemblybench scaling-table --run {params.runs:q} --baseline {params.baselines:q} --out-csv {output.csv:q} "
+        "--figure {params.figure:q} --config {params.config:q} --log {log:q}"
 
 
 rule scaling:

@@ -22,4 +22,4 @@ rule manuals_render:
         dataset=DATASET,
         out=MANUALS,
     shell:
-        "assemblybench manuals --dataset {params.dataset} --out {params.out} --config {params.config:q} --log {log}"
+        "assemblybench manuals --dataset {params.dataset:q} --out {params.out:q} --config {params.config:q} --log {log:q}"

@@ -12,9 +12,10 @@ def predict_model_inputs(wildcards):
 
 
 def predict_model_flags(wildcards, input):
+    """The model flags as a list of words: the shell command quotes each (`{params.models:q}`)."""
     if not hasattr(input, "order"):
-        return ""
-    return f"--order-model {input.order} --trajectory-model {input.trajectory}"
+        return []
+    return ["--order-model", input.order, "--trajectory-model", input.trajectory]
 
 
 rule predict_variant:
@@ -38,5 +39,5 @@ rule predict_variant:
         dataset=DATASET,
     threads: 1
     shell:
-        "assemblybench predict --variant {wildcards.variant} {params.models} --features {params.features} --dataset {params.dataset} "
-        "--variants {params.variants} --config {params.config:q} --out {output} --threads {threads} --log {log}"
+        "assemblybench predict --variant {wildcards.variant:q} {params.models:q} --features {params.features:q} --dataset {params.dataset:q} "
+        "--variants {params.variants:q} --config {params.config:q} --out {output:q} --threads {threads} --log {log:q}"

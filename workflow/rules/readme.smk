@@ -37,8 +37,8 @@ rule readme_results:
         readme=README_FILE,
         docs=README_DOCS,
     shell:
-        "assemblybench readme-results --results {params.results} --readme {params.readme:q} --docs {params.docs:q} "
-        "--name {params.name} --stamp {output} --log {log}"
+        "assemblybench readme-results --results {params.results:q} --readme {params.readme:q} --docs {params.docs:q} "
+        "--name {params.name:q} --stamp {output:q} --log {log:q}"
 
 
 rule readme:

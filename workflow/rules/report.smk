@@ -44,16 +44,17 @@ def report_figure_inputs(wildcards=None):
     return inputs
 
 
-def report_flags(input) -> str:
-    """Command-line flags for the inputs a rule has (absent ones are reported as not run)."""
+def report_flags(input) -> list[str]:
+    """Command-line flags for the inputs a rule has (absent ones are reported as not run), as a
+    list of words that the shell command quotes one by one (`{params.flags:q}`)."""
     flags = []
     for name in ("gt_sim", "gt_sim_exceptions", "friction", "postprocess", "classical", "predictions", "rollouts"):
         if hasattr(input, name):
-            flags.append(f"--{name.replace('_', '-')} {getattr(input, name)}")
+            flags += [f"--{name.replace('_', '-')}", getattr(input, name)]
     for name in ("text_effect", "training_curves"):
         if hasattr(input, name):
-            flags.append(f"--{name.replace('_', '-')} " + " ".join(getattr(input, name)))
-    return " ".join(flags)
+            flags += [f"--{name.replace('_', '-')}", *getattr(input, name)]
+    return flags
 
 
 rule report_tables:
@@ -72,8 +73,8 @@ rule report_tables:
         flags=lambda wildcards, input: report_flags(input),
         results=RESULTS,
     shell:
-        "assemblybench report --results {params.results} --only tables --variants {input.variants} {params.flags} "
-        "--config {params.config:q} --log {log}"
+        "assemblybench report --results {params.results:q} --only tables --variants {input.variants:q} {params.flags:q} "
+        "--config {params.config:q} --log {log:q}"
 
 
 rule report_figures:
@@ -92,8 +93,8 @@ rule report_figures:
         flags=lambda wildcards, input: report_flags(input),
         results=RESULTS,
     shell:
-        "assemblybench report --results {params.results} --only figures --variants {input.variants} {params.flags} "
-        "--config {params.config:q} --log {log}"
+        "assemblybench report --results {params.results:q} --only figures --variants {input.variants:q} {params.flags:q} "
+        "--config {params.config:q} --log {log:q}"
 
 
 rule report_page:
@@ -114,5 +115,5 @@ rule report_page:
         code=stage_digest("report"),
         results=RESULTS,
     shell:
-        "assemblybench report --results {params.results} --only page --variants {input.variants} --page {output} "
-        "--config {params.config:q} --log {log}"
+        "assemblybench report --results {params.results:q} --only page --variants {input.variants:q} --page {output:q} "
+        "--config {params.config:q} --log {log:q}"

@@ -15,9 +15,8 @@ FRICTION_ARMS = {  # arm -> rollouts of the true trajectories
 
 
 def _arm_flags(arm):
-    friction = "--friction" if arm.startswith("friction") else ""
-    offset = "--offset" if arm.endswith("_offset") else ""
-    return f"{friction} {offset}".strip()
+    """The arm's flags as a list of words (the shell command quotes each)."""
+    return [flag for flag, on in (("--friction", arm.startswith("friction")), ("--offset", arm.endswith("_offset"))) if on]
 
 
 rule simulate_gt_arm:
@@ -38,8 +37,8 @@ rule simulate_gt_arm:
         dataset=DATASET,
     threads: config["sim"]["workers"]
     shell:
-        "assemblybench simulate-gt-arm --dataset {params.dataset} --out {output} {params.flags} "
-        "--config {params.config:q} --log {log}"
+        "assemblybench simulate-gt-arm --dataset {params.dataset:q} --out {output:q} {params.flags:q} "
+        "--config {params.config:q} --log {log:q}"
 
 
 rule friction_ablation:
@@ -56,10 +55,10 @@ rule friction_ablation:
         config=stage_config("sim", "metrics", "sim_experiments"),
         code=stage_digest("friction-table"),
         dataset=DATASET,
-        arms=lambda wildcards, input: " ".join(f"--{arm.replace('_', '-')} {input[arm]}" for arm in FRICTION_ARMS),
+        arms=lambda wildcards, input: [w for arm in FRICTION_ARMS for w in (f"--{arm.replace('_', '-')}", input[arm])],
     shell:
-        "assemblybench friction-table --dataset {params.dataset} {params.arms} --out {output} "
-        "--config {params.config:q} --log {log}"
+        "assemblybench friction-table --dataset {params.dataset:q} {params.arms:q} --out {output:q} "
+        "--config {params.config:q} --log {log:q}"
 
 
 rule physics_postprocess:
@@ -79,6 +78,6 @@ rule physics_postprocess:
         dataset=DATASET,
     threads: config["sim"]["workers"]
     shell:
-        "assemblybench postprocess --dataset {params.dataset} --predictions {input.predictions} "
-        "--variant {POSTPROCESS_VARIANT} --setting {POSTPROCESS_SETTING} --out {output.table} "
-        "--poses-out {output.poses} --config {params.config:q} --log {log}"
+        "assemblybench postprocess --dataset {params.dataset:q} --predictions {input.predictions:q} "
+        "--variant {POSTPROCESS_VARIANT:q} --setting {POSTPROCESS_SETTING:q} --out {output.table:q} "
+        "--poses-out {output.poses:q} --config {params.config:q} --log {log:q}"

@@ -17,8 +17,8 @@ rule simulate_rollouts:
         dataset=DATASET,
     threads: config["sim"]["workers"]
     shell:
-        "assemblybench simulate --dataset {params.dataset} --predictions {input.predictions} "
-        "--setting {wildcards.setting} --out {output} --config {params.config:q} --log {log}"
+        "assemblybench simulate --dataset {params.dataset:q} --predictions {input.predictions:q} "
+        "--setting {wildcards.setting:q} --out {output:q} --config {params.config:q} --log {log:q}"
 
 
 rule simulate_ground_truth:
@@ -36,4 +36,4 @@ rule simulate_ground_truth:
         dataset=DATASET,
     threads: config["sim"]["workers"]
     shell:
-        "assemblybench simulate-gt --dataset {params.dataset} --out {output} --config {params.config:q} --log {log}"
+        "assemblybench simulate-gt --dataset {params.dataset:q} --out {output:q} --config {params.config:q} --log {log:q}"

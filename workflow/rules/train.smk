@@ -38,9 +38,9 @@ rule train_order:
         gpus=TRAIN_GPUS,
         gres=f"gpu:{TRAIN_GPUS}",
     shell:
-        "{TRAIN_LAUNCH} train --model order --variant {params.variant} --features {params.features} "
-        "--dataset {params.dataset} --out {params.out} --config {params.config:q} --variants {params.variants} "
-        "--threads {threads} --log {log}"
+        "{TRAIN_LAUNCH} train --model order --variant {params.variant:q} --features {params.features:q} "
+        "--dataset {params.dataset:q} --out {params.out:q} --config {params.config:q} --variants {params.variants:q} "
+        "--threads {threads} --log {log:q}"
 
 
 rule train_variant:
@@ -67,6 +67,6 @@ rule train_variant:
         gpus=TRAIN_GPUS,
         gres=f"gpu:{TRAIN_GPUS}",
     shell:
-        "{TRAIN_LAUNCH} train --model trajectory --variant {wildcards.variant} --features {params.features} "
-        "--dataset {params.dataset} --out {params.out} --config {params.config:q} --variants {params.variants} "
-        "--threads {threads} --log {log}"
+        "{TRAIN_LAUNCH} train --model trajectory --variant {wildcards.variant:q} --features {params.features:q} "
+        "--dataset {params.dataset:q} --out {params.out:q} --config {params.config:q} --variants {params.variants:q} "
+        "--threads {threads} --log {log:q}"

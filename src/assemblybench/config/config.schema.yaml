@@ -1,6 +1,7 @@
 $schema: "https://json-schema.org/draft/2020-12/schema"
-description: AssemblyBench workflow configuration. Every key is typed, defaulted and described.
+description: AssemblyBench workflow configuration. Every key is typed, defaulted and described; an unknown key is an error.
 type: object
+additionalProperties: false
 properties:
   name:
     type: string
@@ -20,6 +21,7 @@ properties:
     type: object
     default: {}
     description: Procedural assemblies, real-data imports, point clouds and splits.
+    additionalProperties: false
     properties:
       n_assemblies:
         type: integer
@@ -43,6 +45,7 @@ properties:
         items:
           type: object
           required: [path]
+          additionalProperties: false
           properties:
             path: {type: string, description: "Folder of one assembly, or a folder of such folders."}
             format: {type: string, enum: [auto, ata, asap, automate], default: auto, description: "Folder layout; auto detects it."}
@@ -55,7 +58,8 @@ properties:
       splits:
         type: object
         default: {train: 0.8, val: 0.1, test: 0.1}
-        description: Fractions of assemblies per split; must sum to 1.
+        description: Fractions of assemblies per split; must sum to 1 (checked before any assembly is built).
+        additionalProperties: false
         properties:
           train: {type: number, minimum: 0, maximum: 1}
           val: {type: number, minimum: 0, maximum: 1}
@@ -76,6 +80,7 @@ properties:
     type: object
     default: {}
     description: Sizes of the speed measurements run by `snakemake bench`.
+    additionalProperties: false
     properties:
       dataset_assemblies:
         type: integer

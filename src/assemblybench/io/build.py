@@ -10,10 +10,17 @@ For each assembly source (a procedural family + seed, or a real folder):
    planner's world displacements into canonical-frame poses, categorise steps.
 
 Each assembly's result is cached under ``cache/<digest>/`` as soon as it is
-done, the digest covering the config and the code that builds it, so a crashed
-run resumes where it stopped and a changed config or code never reuses stale
+done, the digest covering the config and the code that builds it, and each entry
+keyed by its source: a family and seed, or an imported folder with the contents
+of its files (a mesh repaired in place is imported again). A crashed run resumes
+where it stopped and a changed config, code or input file never reuses stale
 results; the tables are merged from the cache in a fixed order, so the output
 does not depend on the number of workers.
+
+Bad input: an assembly that cannot be read or fails a check is a rejects row with
+the reason; an import path that does not exist, is a file or holds nothing, an
+import path none of whose assemblies is accepted, and a dataset with no assembly
+stop the build with an error that names them.
 """
 
 from __future__ import annotations
@@ -30,6 +37,7 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
+from ..config import check_splits, folder_digest, import_folders
 from ..geometry.assembly import Assembly
 from ..geometry.frames import to_canonical
 from ..geometry.groups import group_identical
@@ -86,15 +94,12 @@ def list_sources(cfg: DatasetConfig, seed: int) -> list[Source]:
         Source(assembly_id=f"{family}_{i:05d}", seed=s, family=family)
         for i, (family, s) in enumerate(sample_assemblies(cfg.n_assemblies, seed, cfg.families or None, cfg.family_weights))
     ]
-    for entry in cfg.imports:
-        root = Path(entry["path"])
-        if not root.exists():
-            raise FileNotFoundError(f"config dataset.imports: {root} does not exist; fix the path")
-        has_parts = any(root.glob("*.obj"))
-        folders = [root] if has_parts else sorted(p for p in root.iterdir() if p.is_dir())
-        if not folders:
-            raise AssemblyInputError(f"{root}: empty folder; expected part OBJs or one folder per assembly")
-        for folder in folders:
+    for i, entry in enumerate(cfg.imports):
+        unknown = sorted(set(entry) - {"path", "format", "length_unit"})
+        if unknown or "path" not in entry:
+            raise ValueError(f"config dataset.imports[{i}]: unknown keys {unknown} or no path; "
+                             "an entry has path, format and length_unit")
+        for folder in import_folders(entry["path"], f"config dataset.imports[{i}].path"):
             name = folder.name
             sources.append(Source(assembly_id=f"real_{name}", seed=seed, path=str(folder),
                                   format=entry.get("format", "auto"), length_unit=entry.get("length_unit")))
@@ -176,10 +181,17 @@ def cache_digest(cfg: DatasetConfig, planner: PlannerConfig, trajectory: Traject
     return hashlib.sha256((payload + code_digest("geometry", "planning", "io")).encode()).hexdigest()[:12]
 
 
+def source_key(source: Source) -> str:
+    """Cache key of one source: its fields, and for an import the contents of its folder's files."""
+    key = repr(source)  # the id with its seed, or its folder, format and unit
+    if source.path is not None:
+        key += folder_digest(source.path)
+    return hashlib.sha256(key.encode()).hexdigest()[:16]
+
+
 def _cached_build(args) -> dict:
     source, cfg, planner, trajectory, out_dir, digest = args
-    source_key = hashlib.sha256(repr(source).encode()).hexdigest()[:8]  # the id with its seed or folder
-    cache = out_dir / "cache" / digest / f"{source.assembly_id}_{source_key}.pkl"
+    cache = out_dir / "cache" / digest / f"{source.assembly_id}_{source_key(source)}.pkl"
     if cache.exists():
         return pickle.loads(cache.read_bytes())
     rows = build_one(source, cfg, planner, trajectory, out_dir)
@@ -189,12 +201,37 @@ def _cached_build(args) -> dict:
     return rows
 
 
+class DatasetInputError(ValueError):
+    """The dataset has nothing usable from an import path, or nothing at all; the message says which and why."""
+
+
+def _reasons(results: list[dict], limit: int = 5) -> str:
+    rejects = [x for r in results for x in r["rejects"]]
+    shown = "; ".join(f"{x['assembly_id']}{'/' + x['part_id'] if x['part_id'] else ''}: {x['reason']}" for x in rejects[:limit])
+    more = f"; and {len(rejects) - limit} more" if len(rejects) > limit else ""
+    return f": {shown}{more}" if shown else ""
+
+
+def _check_imports(cfg: DatasetConfig, sources: list[Source], results: list[dict]) -> None:
+    """Stop when an import path gave no accepted assembly: the user asked for it and would get nothing."""
+    by_folder = {s.path: r for s, r in zip(sources, results) if s.path is not None}
+    for i, entry in enumerate(cfg.imports):
+        folders = [str(f) for f in import_folders(entry["path"], f"config dataset.imports[{i}].path")]
+        results_here = [by_folder[f] for f in folders]
+        if not any("assembly" in r for r in results_here):
+            raise DatasetInputError(
+                f"config dataset.imports[{i}].path: {entry['path']}: none of its {len(folders)} assemblies is usable"
+                f"{_reasons(results_here)}; repair the files named (the import reads them again once they change) "
+                "or remove the entry from dataset.imports")
+
+
 def build_dataset(cfg: DatasetConfig, planner: PlannerConfig, trajectory: TrajectoryConfig, seed: int, out_dir: str | Path) -> dict:
     """Build every assembly of the config into `out_dir`; returns counts."""
     out_dir = Path(out_dir)
+    check_splits(cfg.splits)  # before any assembly is planned
+    sources = list_sources(cfg, seed)
     digest = cache_digest(cfg, planner, trajectory)
     (out_dir / "cache" / digest).mkdir(parents=True, exist_ok=True)
-    sources = list_sources(cfg, seed)
     jobs = [(s, cfg, planner, trajectory, out_dir, digest) for s in sources]
     if cfg.workers > 1 and len(jobs) > 1:
         with get_context("spawn").Pool(cfg.workers) as pool:
@@ -203,6 +240,10 @@ def build_dataset(cfg: DatasetConfig, planner: PlannerConfig, trajectory: Trajec
         results = [_cached_build(j) for j in tqdm(jobs, desc="assemblies", unit="asm")]
 
     done = [r for r in results if "assembly" in r]
+    _check_imports(cfg, sources, results)
+    if not done:
+        raise DatasetInputError(f"no assembly was built ({len(sources)} requested, all rejected){_reasons(results)}; "
+                                "fix the inputs or the config (dataset.n_assemblies, dataset.imports)")
     splits = assign_splits([r["assembly"]["assembly_id"] for r in done], cfg.splits, seed)
     assemblies = pd.DataFrame([{**r["assembly"], "split": splits[r["assembly"]["assembly_id"]]} for r in done],
                               columns=schema.ASSEMBLIES.names)

@@ -3,6 +3,8 @@ sections, and one row of ``config/variants.tsv``."""
 
 from __future__ import annotations
 
+import math
+import re
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -116,6 +118,14 @@ class Variant:
         return asdict(self)
 
 
+NAME_PATTERN = r"[A-Za-z0-9_-]+"  # names go into file paths, wildcards and shell commands
+LAMBDAS = ("lambda_p", "lambda_t", "lambda_r", "lambda_st", "lambda_sr", "lambda_rmse")
+
+
+class VariantTableError(ValueError):
+    """A bad variants table; the message names the file, the row and the column."""
+
+
 def _parse(value, kind):
     if kind is bool:
         if isinstance(value, bool):
@@ -126,37 +136,105 @@ def _parse(value, kind):
         return text in ("true", "1", "yes")
     if kind is str:
         return "" if pd.isna(value) else str(value)
-    return kind(value)
-
-
-def read_variants(path: str | Path) -> pd.DataFrame:
-    """The variants table (tab-separated, one row per variant, unique names)."""
-    path = Path(path)
-    frame = pd.read_csv(path, sep="\t", dtype=str, keep_default_na=False)
-    unknown = [c for c in frame.columns if c not in VARIANT_COLUMNS]
-    if unknown or "name" not in frame.columns:
-        raise ValueError(f"{path}: unknown columns {unknown} (known: {list(VARIANT_COLUMNS)}; 'name' is required)")
-    if frame.name.duplicated().any():
-        raise ValueError(f"{path}: duplicate variant names {sorted(frame.name[frame.name.duplicated()])}")
-    return frame
-
-
-def load_variant(path: str | Path, name: str) -> Variant:
-    frame = read_variants(path)
-    rows = frame[frame.name == name]
-    if rows.empty:
-        raise KeyError(f"{path}: no variant named {name!r}; known: {list(frame.name)}")
-    row = rows.iloc[0]
-    values = {}
-    for col in frame.columns:
-        if row[col] == "" and col != "description":
-            continue  # empty cell: the default
+    if kind is int:
         try:
-            values[col] = _parse(row[col], VARIANT_COLUMNS[col])
-        except ValueError as exc:
-            raise ValueError(f"{path}: variant {name!r}, column {col}: {exc}") from exc
+            return int(str(value).strip())
+        except ValueError:
+            raise ValueError(f"expected an integer, got {value!r}") from None
+    try:
+        number = float(value)
+    except ValueError:
+        raise ValueError(f"expected a number, got {value!r}") from None
+    if not math.isfinite(number):
+        raise ValueError(f"expected a finite number, got {value!r}")
+    return number
+
+
+def _row_variant(values: dict, mask_steps: int | None) -> Variant:
+    """The variant of one row's parsed cells; raises ValueError(column, message) on a bad cell."""
+    name = values.get("name", "")
+    if not re.fullmatch(NAME_PATTERN, name):
+        raise ValueError("name", f"{name!r} is not a valid variant name; use letters, digits, '_' and '-' only "
+                         "(names become file paths and command-line arguments)")
+    for col in LAMBDAS:
+        if col in values and values[col] < 0:
+            raise ValueError(col, f"{values[col]} is negative; loss weights must be >= 0")
+    if "mask_steps" in values:
+        if values["mask_steps"] < 0:
+            raise ValueError("mask_steps", f"{values['mask_steps']} is negative; use 0 (no masking) or features.mask_steps")
+        if mask_steps is not None and values["mask_steps"] not in (0, mask_steps):
+            raise ValueError("mask_steps", f"{values['mask_steps']} must be 0 or features.mask_steps = {mask_steps} "
+                             "(the masked token set the features stage caches)")
     variant = Variant(**values)
     if variant.model not in LEARNED_MODELS + BASELINE_MODELS:
-        raise ValueError(f"{path}: variant {name!r}: model {variant.model!r}; use one of "
-                         f"{', '.join(LEARNED_MODELS + BASELINE_MODELS)}")
+        raise ValueError("model", f"{variant.model!r}; use one of {', '.join(LEARNED_MODELS + BASELINE_MODELS)}")
+    try:
+        variant.simulated_settings
+    except ValueError as exc:
+        raise ValueError("simulate", str(exc)) from None
     return variant
+
+
+def load_variants(path: str | Path, mask_steps: int | None = None) -> dict[str, Variant]:
+    """Every row of the variants table as a checked `Variant`, by name, in table order.
+
+    Each row must have as many cells as the header, a name of ``[A-Za-z0-9_-]+``, finite
+    loss weights >= 0 and ``mask_steps`` >= 0 (with `mask_steps` given, the features
+    stage's ``features.mask_steps``: 0 or that value). An empty cell is the column's
+    default. A bad row raises `VariantTableError` naming the file, the row (its line
+    number and name) and the column.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise VariantTableError(f"{path}: variants table not found; set `variants:` in the config to a TSV file")
+    lines = path.read_text().splitlines()
+    if not lines or not lines[0].strip():
+        raise VariantTableError(f"{path}: empty; the first line must name the columns (tab-separated)")
+    header = lines[0].split("\t")
+    unknown = [c for c in header if c not in VARIANT_COLUMNS]
+    if unknown or "name" not in header or len(set(header)) != len(header):
+        raise VariantTableError(f"{path}: unknown or repeated columns {unknown or header} (known: {list(VARIANT_COLUMNS)}; "
+                                "'name' is required)")
+    variants: dict[str, Variant] = {}
+    for number, line in enumerate(lines[1:], start=2):
+        if not line.strip():
+            continue
+        cells = line.split("\t")
+        where = f"{path}: row {number}"
+        if len(cells) != len(header):
+            raise VariantTableError(f"{where}: {len(cells)} tab-separated cells, the header has {len(header)}; "
+                                    "fill every column (an empty cell means the default)")
+        row = dict(zip(header, cells))
+        where += f" (variant {row['name']!r})"
+        values = {}
+        for col, cell in row.items():
+            if cell == "" and col not in ("description", "name"):
+                continue  # empty cell: the default
+            try:
+                values[col] = _parse(cell, VARIANT_COLUMNS[col])
+            except ValueError as exc:
+                raise VariantTableError(f"{where}, column {col}: {exc}") from None
+        try:
+            variant = _row_variant(values, mask_steps)
+        except ValueError as exc:
+            col, message = exc.args if len(exc.args) == 2 else ("?", str(exc))
+            raise VariantTableError(f"{where}, column {col}: {message}") from None
+        if variant.name in variants:
+            raise VariantTableError(f"{where}, column name: {variant.name!r} appears twice; names must be unique")
+        variants[variant.name] = variant
+    if not variants:
+        raise VariantTableError(f"{path}: no variant rows")
+    return variants
+
+
+def read_variants(path: str | Path, mask_steps: int | None = None) -> pd.DataFrame:
+    """The variants table (tab-separated, one row per variant, unique names), every row checked (`load_variants`)."""
+    load_variants(path, mask_steps)
+    return pd.read_csv(Path(path), sep="\t", dtype=str, keep_default_na=False)
+
+
+def load_variant(path: str | Path, name: str, mask_steps: int | None = None) -> Variant:
+    variants = load_variants(path, mask_steps)
+    if name not in variants:
+        raise KeyError(f"{path}: no variant named {name!r}; known: {list(variants)}")
+    return variants[name]
