@@ -138,7 +138,7 @@ def _rank(rank, world, store, out, accumulation):
 
 
 def states(out, kind):
-    return torch.load(out / f"{kind}.pt", weights_only=False)["model_state"]
+    return torch.load(out / f"{kind}.pt", weights_only=True)["model_state"]
 
 
 def gauge_free(state: dict) -> dict[str, torch.Tensor]:

@@ -52,7 +52,7 @@ def test_a_nan_loss_stops_training_naming_the_epoch_and_keeps_the_last_good_chec
     monkeypatch.setattr(train_mod, "trajectory_losses", nan_from_epoch_2)
     with pytest.raises(FloatingPointError, match=r"tiny/trajectory epoch 2: non-finite loss \(L_T\).*keeps epoch 1"):
         fit("trajectory", Variant("tiny"), MODEL, config(epochs=5), train, [], tmp_path)
-    last = torch.load(tmp_path / "trajectory_last.pt", weights_only=False)
+    last = torch.load(tmp_path / "trajectory_last.pt", weights_only=True)
     assert last["epoch"] == 1
     assert all(torch.isfinite(v.float()).all() for v in last["model_state"].values())
     assert not (tmp_path / "trajectory.pt").exists()  # no final model from a failed run

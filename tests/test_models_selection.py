@@ -37,10 +37,10 @@ def test_the_kept_model_is_the_epoch_of_lowest_validation_loss(tmp_path):
     train, val = [synthetic(i, 3) for i in range(4)], [synthetic(60 + i, 3) for i in range(2)]
     # a learning rate high enough that the validation loss does not fall every epoch
     path = fit("trajectory", Variant("v"), MODEL, config(epochs=6, lr=3e-2), train, val, tmp_path)
-    kept = torch.load(path, weights_only=False)
+    kept = torch.load(path, weights_only=True)
     best = int(val_curve(tmp_path / "trajectory_curve.parquet").idxmin())
     assert kept["selected_epoch"] == best
-    last = torch.load(tmp_path / "trajectory_last.pt", weights_only=False)
+    last = torch.load(tmp_path / "trajectory_last.pt", weights_only=True)
     assert last["best"]["epoch"] == best
     same = all(torch.equal(kept["model_state"][k], last["best"]["model_state"][k]) for k in kept["model_state"])
     assert same

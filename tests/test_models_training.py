@@ -67,7 +67,7 @@ def test_training_reduces_both_losses_and_is_deterministic(tmp_path, data):
         ca, cb = curve_total(tmp_path / "a" / f"{kind}_curve.parquet"), curve_total(tmp_path / "b" / f"{kind}_curve.parquet")
         assert ca[-3:].mean() < 0.8 * ca[:2].mean(), f"{kind}: loss did not fall: {ca}"
         assert np.array_equal(ca, cb)
-        sa, sb = torch.load(a, weights_only=False)["model_state"], torch.load(b, weights_only=False)["model_state"]
+        sa, sb = torch.load(a, weights_only=True)["model_state"], torch.load(b, weights_only=True)["model_state"]
         assert all(torch.equal(sa[k], sb[k]) for k in sa)
         curve = schema.read_table(tmp_path / "a" / f"{kind}_curve.parquet", schema.TRAINING_CURVE)
         assert "val_total" in set(curve.component)
@@ -79,7 +79,7 @@ def test_training_reduces_both_losses_and_is_deterministic(tmp_path, data):
 def test_a_crashed_run_resumes_to_the_same_model(tmp_path, data, monkeypatch):
     train, val = data
     v = Variant("tiny")
-    ref = torch.load(fit("trajectory", v, MODEL, config(epochs=4), train, val, tmp_path / "ref"), weights_only=False)
+    ref = torch.load(fit("trajectory", v, MODEL, config(epochs=4), train, val, tmp_path / "ref"), weights_only=True)
     calls = {"n": 0}
     real_batch = train_mod.PaddedSplit.batch
 
@@ -92,9 +92,9 @@ def test_a_crashed_run_resumes_to_the_same_model(tmp_path, data, monkeypatch):
     monkeypatch.setattr(train_mod.PaddedSplit, "batch", crashing)
     with pytest.raises(KeyboardInterrupt):
         fit("trajectory", v, MODEL, config(epochs=4), train, val, tmp_path / "crash")
-    assert torch.load(tmp_path / "crash" / "trajectory_last.pt", weights_only=False)["epoch"] == 1
+    assert torch.load(tmp_path / "crash" / "trajectory_last.pt", weights_only=True)["epoch"] == 1
     monkeypatch.setattr(train_mod.PaddedSplit, "batch", real_batch)
-    resumed = torch.load(fit("trajectory", v, MODEL, config(epochs=4), train, val, tmp_path / "crash"), weights_only=False)
+    resumed = torch.load(fit("trajectory", v, MODEL, config(epochs=4), train, val, tmp_path / "crash"), weights_only=True)
     assert all(torch.allclose(ref["model_state"][k].float(), resumed["model_state"][k].float()) for k in ref["model_state"])
     assert np.array_equal(curve_total(tmp_path / "ref" / "trajectory_curve.parquet"),
                           curve_total(tmp_path / "crash" / "trajectory_curve.parquet"))

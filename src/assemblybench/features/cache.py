@@ -8,18 +8,23 @@ One ``<features>/tokens/<assembly_id>.pt`` per assembly holding, in step order:
   visible diagram), for the multiple-parts-per-step study
 * ``visible``, ``visible_masked`` (N,) bool; ``text`` (N, E) float32 unit vectors;
   ``has_text`` (N,) bool; ``part_ids`` list[str]
-* ``manual_camera`` str and ``manual_frame`` (4,) float64: the manual's camera and
+* ``manual_camera`` str and ``manual_frame`` list of 4 floats: the manual's camera and
   the quaternion of the world -> manual-frame turn (``manuals.cameras.manual_frame``),
   the frame the models predict in
 
 plus ``index.parquet`` (``FEATURES_INDEX``). Encoding is resumable: an
 assembly whose cache file exists with the same encoder settings is skipped.
+A cache file holds plain tensors, lists, dicts, strings and numbers and is read
+with ``torch.load(weights_only=True)``: nothing in it can run code. A file that
+does not load so (an older version's, with a numpy frame) is re-encoded by the
+features stage and refused, naming that stage, by the readers.
 """
 
 from __future__ import annotations
 
 import hashlib
 import logging
+import pickle
 import zlib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -65,7 +70,20 @@ def load_cached(features_dir: str | Path, assembly_id: str) -> dict:
     path = cache_path(features_dir, assembly_id)
     if not path.exists():
         raise FileNotFoundError(f"{path}: no cached features for {assembly_id}; run the features stage")
-    return torch.load(path, map_location="cpu", weights_only=False)
+    cached = _safe_load(path)
+    if cached is None:
+        raise ValueError(f"{path}: not a plain-tensor feature cache (an older version's, damaged, or not ours), so it "
+                         "is not loaded; rerun the features stage")
+    return cached
+
+
+def _safe_load(path: Path) -> dict | None:
+    """The cache file read with ``weights_only=True``; None when it holds anything else."""
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except (pickle.UnpicklingError, RuntimeError, EOFError) as exc:
+        log.warning("%s: not loaded as plain tensors (%s)", path, str(exc).splitlines()[0] if str(exc) else exc)
+        return None
 
 
 def _mask_rng(seed: int, assembly_id: str) -> np.random.Generator:
@@ -159,7 +177,7 @@ def build_feature_cache(assembly_ids: list[str], manuals_dir: str | Path, out_di
     for aid in tqdm(assembly_ids, desc="features", unit="assembly"):
         steps = steps_all[steps_all.assembly_id == aid].sort_values("step")
         path = cache_path(out_dir, aid)
-        cached = torch.load(path, map_location="cpu", weights_only=False) if path.exists() else None
+        cached = _safe_load(path) if path.exists() else None  # an unsafe or old file is encoded afresh
         inputs = _inputs_fingerprint(steps, manuals_dir)
         if (cached is None or cached.get("signature") != cfg.signature() or cached["part_ids"] != list(steps.part_id)
                 or cached.get("inputs") != inputs):
@@ -170,8 +188,8 @@ def build_feature_cache(assembly_ids: list[str], manuals_dir: str | Path, out_di
             cached["inputs"] = inputs
             cached["manual_camera"] = None  # set below
         camera = cameras.loc[aid]
-        frame = manual_frame(float(camera.azimuth_deg), up_axis)
-        if cached.get("manual_camera") != camera.camera or not np.array_equal(cached.get("manual_frame"), frame):
+        frame = [float(v) for v in manual_frame(float(camera.azimuth_deg), up_axis)]  # a list: loads weights-only
+        if cached.get("manual_camera") != camera.camera or cached.get("manual_frame") != frame:
             # the camera changes no token: only the frame is (re)written
             cached["manual_camera"], cached["manual_frame"] = str(camera.camera), frame
             path.parent.mkdir(parents=True, exist_ok=True)

@@ -1,7 +1,13 @@
-"""A trained model's checkpoint: the spec that rebuilds it, building it, loading it."""
+"""A trained model's checkpoint: the spec that rebuilds it, building it, loading it.
+
+Checkpoints hold plain tensors, dicts, lists, strings and numbers only and are
+read with ``torch.load(weights_only=True)``, so a results folder from someone
+else cannot run code when it is loaded.
+"""
 
 from __future__ import annotations
 
+import pickle
 from dataclasses import asdict
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -40,8 +46,18 @@ def build_model(spec: dict) -> torch.nn.Module:
                            spec["n_times"], v.use_image, v.use_text, tuple(m.pointnet_channels), m.dropout)
 
 
+def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu", stage: str = "train") -> dict:
+    """A checkpoint read with ``weights_only=True``; one holding anything else (a file
+    from an older version, or not ours) is refused with what to do, never unpickled."""
+    try:
+        return torch.load(path, map_location=map_location, weights_only=True)
+    except (pickle.UnpicklingError, RuntimeError, EOFError) as exc:
+        raise ValueError(f"{path}: not a plain-tensor checkpoint (written by an older version, damaged, or not "
+                         f"ours), so it is not loaded; delete it and rerun the {stage} stage ({exc})") from exc
+
+
 def load_model(path: str | Path, device: str | torch.device = "cpu") -> tuple[torch.nn.Module, dict]:
-    ckpt = torch.load(path, map_location=device, weights_only=False)
+    ckpt = load_checkpoint(path, map_location=device)
     model = build_model(ckpt["spec"]).to(device)
     model.load_state_dict(ckpt["model_state"])
     return model.eval(), ckpt["spec"]

@@ -32,7 +32,7 @@ from tqdm import tqdm
 from ..devices import torch_device
 from ..io import schema
 from ..models.batches import PaddedSplit
-from ..models.checkpoint import build_model, model_spec
+from ..models.checkpoint import build_model, load_checkpoint, model_spec
 from ..models.config import ModelConfig, TrainConfig, Variant
 from ..models.losses import LossWeights, match_targets, total_loss, trajectory_losses
 from ..models.order import OrderModel
@@ -219,6 +219,12 @@ def _mean_losses(model, step, samples: list[Sample] | PaddedSplit, batch_size, d
     return {k: v / len(split) for k, v in _sum_over_ranks(sums, ctx, device).items()}
 
 
+def restore_rng(state) -> None:
+    """Set the CPU generator from a saved state; map_location may have put that
+    tensor on the GPU, where ``torch.set_rng_state`` refuses it."""
+    torch.set_rng_state(state.cpu())
+
+
 def _resumable(spec: dict) -> dict:
     """The part of a spec a resumed run must share (more or fewer epochs are fine)."""
     train = {k: v for k, v in spec["train"].items() if k not in ("epochs", "order_epochs", "steps")}
@@ -264,12 +270,16 @@ def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainCon
 
     start, rows, best = 0, [], None
     if last_path.exists():  # every rank loads it; only rank 0 writes it
-        ckpt = torch.load(last_path, map_location=device, weights_only=False)
-        if _resumable(ckpt["spec"]) == _resumable(spec) and ckpt["epoch"] < epochs:
+        try:
+            ckpt = load_checkpoint(last_path, map_location=device)
+        except ValueError as exc:  # an older or foreign file is not unpickled: train afresh over it
+            log.warning("%s/%s: %s; starting afresh", variant.name, kind, exc)
+            ckpt = {"spec": None, "epoch": epochs}
+        if ckpt["spec"] is not None and _resumable(ckpt["spec"]) == _resumable(spec) and ckpt["epoch"] < epochs:
             model.load_state_dict(ckpt["model_state"])
             optimiser.load_state_dict(ckpt["optimizer_state"])
             start, rows, best = ckpt["epoch"] + 1, ckpt["curve"], ckpt.get("best")
-            torch.set_rng_state(ckpt["rng"])
+            restore_rng(ckpt["rng"])
             log.info("%s/%s: resuming after epoch %d", variant.name, kind, ckpt["epoch"])
         else:
             # another configuration, or trained past this run's epochs: its weights are not this run's
