@@ -4,17 +4,23 @@
 it needs no network. `ChatCompletionsWriter` asks an OpenAI-compatible
 chat-completions server, with the appendix's two prompts verbatim and the
 rendered diagrams as base64 PNG data URLs, and parses the json in the answer.
+A plain ``http://`` server not on this machine gets a warning (the key and the
+diagrams would travel unencrypted); only 429 and 5xx answers, timeouts and
+dropped connections are retried, another 4xx stops at once with the server's reason.
 """
 
 from __future__ import annotations
 
 import base64
 import io
+import ipaddress
 import json
+import logging
 import os
 import re
 import time
 import urllib.error
+import urllib.parse
 import urllib.request
 from dataclasses import dataclass
 from typing import Callable, Protocol
@@ -24,6 +30,8 @@ import numpy as np
 from .names import clean_name
 from .step_geometry import StepGeometry
 from .text import step_sentence
+
+log = logging.getLogger(__name__)
 
 NAMING_PROMPT = """You are a product design assistant who write user manuals.
 You should name the colored component in the first image.
@@ -188,6 +196,23 @@ class ChatConfig:
     temperature: float = 0.0
 
 
+def retryable(status: int) -> bool:
+    """HTTP answers worth asking again: rate limits (429) and server errors (5xx); other 4xx are final."""
+    return status == 429 or 500 <= status < 600
+
+
+def is_loopback(host: str | None) -> bool:
+    """`host` is this machine (localhost, 127.0.0.0/8, ::1)."""
+    if not host:
+        return False
+    if host.lower() in ("localhost", "localhost.localdomain") or host.lower().endswith(".localhost"):
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
 class ChatCompletionsWriter:
     """Names and step texts from an OpenAI-compatible /chat/completions endpoint."""
 
@@ -200,6 +225,12 @@ class ChatCompletionsWriter:
                 "(e.g. https://api.openai.com/v1) or use manuals.writer: template"
             )
         self.api_key = os.environ.get(cfg.api_key_env, "")
+        url = urllib.parse.urlsplit(self.base_url)
+        if url.scheme == "http" and not is_loopback(url.hostname):
+            # a server on this machine (a local vLLM, a test stub) is fine over http: nothing leaves the host
+            what = f"the API key (${cfg.api_key_env}) and the diagrams" if self.api_key else "the diagrams"
+            log.warning("manuals.llm.base_url %s is plain http: %s go unencrypted to %s; use https", self.base_url,
+                        what, url.hostname)
 
     def chat(self, prompt: str, images: list[np.ndarray]) -> str:
         content = [{"type": "text", "text": prompt}]
@@ -217,8 +248,15 @@ class ChatCompletionsWriter:
                 with urllib.request.urlopen(request, timeout=self.cfg.timeout_s) as response:
                     answer = json.loads(response.read())
                 return answer["choices"][0]["message"]["content"]
+            except urllib.error.HTTPError as exc:
+                if not retryable(exc.code):  # the request itself is wrong (key, model, size): asking again cannot help
+                    detail = exc.read()[:300].decode("utf-8", "replace")
+                    raise RuntimeError(f"chat-completions request to {self.base_url} refused: HTTP {exc.code} "
+                                       f"{exc.reason}: {detail}") from exc
+                last = exc
             except (urllib.error.URLError, TimeoutError, KeyError, json.JSONDecodeError) as exc:
                 last = exc
+            if attempt < self.cfg.max_retries:
                 time.sleep(min(2**attempt, 10) * 0.5)
         raise RuntimeError(f"chat-completions request to {self.base_url} failed: {last}")
 
