@@ -13,14 +13,19 @@ Metric names (aggregate rows leave assembly_id/part_id/step/k/category null):
   (static final-pose chamfer after matching), ``part_correct``, ``pred_step``
   (standard setting), and with rollouts ``acd``, ``fcd`` (on the executed
   poses, also for a blown-up rollout), ``sim_failed`` (1 where the rollout
-  blew up or is missing) and ``sim_part_correct``.
+  blew up or is missing, or any executed pose is missing: non-finite or a zero
+  quaternion), ``sim_part_correct``, ``seat_dist`` (the seat distance of the
+  executed final pose, ``final_pose.seat_distances``, also for a blown-up
+  rollout; +inf where the poses are unusable) and ``sim_seated`` (0 where failed).
 - per assembly (assembly_id): ``kd`` and ``kd_plain`` (standard setting only),
-  ``scd``, ``pa``, ``sr``, ``n_steps``, with rollouts ``sim_pa``, ``sim_sr``.
+  ``scd``, ``pa``, ``sr``, ``n_steps``, with rollouts ``sim_pa``, ``sim_sr``,
+  ``seated_pa``, ``seated_sr``.
 - aggregate: ``kd``, ``kd_plain``, ``scd``, ``pa``, ``sr`` (means over
   assemblies; an assembly with no predicted part has no shape, so its SCD is
   NaN and left out of the SCD mean, while it counts as PA = SR = 0 and KD = 0),
   ``n_assemblies``, ``n_parts``, ``n_missing_parts``; with rollouts ``sim_pa``,
-  ``sim_sr``, ``acd_q25/q50/q75``, ``fcd_q25/q50/q75`` (over all simulated parts, a
+  ``sim_sr``, ``seated_pa``, ``seated_sr``, ``seat_dist_q25/q50/q75`` (failed
+  rollouts as +inf), ``acd_q25/q50/q75``, ``fcd_q25/q50/q75`` (over all simulated parts, a
   failed rollout as +inf), ``acd_q25_executed`` ... ``fcd_q75_executed`` (the
   same, a blown-up rollout scored on its executed poses), ``n_failed_rollouts``,
   ``n_sim_assemblies``.
@@ -46,6 +51,13 @@ KD is Kendall's tau-b with swaps of identical parts counted as correct (when
 ``match_identical_parts`` is on, ``ordering``); ``kd_plain`` is the plain tau
 over each part's predicted vs true step (Manual-PA's), no grouping.
 
+Seated success (beyond the paper): PA's chamfer threshold lets a part stop
+several millimetres short of home (a plug resting on top of its socket) and
+still count. A simulated part is *seated* when its rollout did not fail and its
+seat distance is at most ``SEATED_TOLERANCE`` (1 %) of the assembly's longest
+side, i.e. <= 0.01 in normalised units; ``seated_pa`` is the seated share of an
+assembly's parts and ``seated_sr`` is 1 when every part is seated.
+
 A blown-up rollout often stays near its start pose, which can be closer to the
 truth than a free rollout; scoring it on those poses would flatter the model,
 so the headline ACD / FCD quartiles count it as failed (+inf) and the
@@ -60,12 +72,16 @@ import numpy as np
 import pandas as pd
 
 from .breakdown import by_category, by_step_count, per_frame_bands
+from .chamfer import missing_poses
 from .config import MetricsConfig
-from .final_pose import match_identical_parts, part_accuracy, shape_chamfer, success
+from .final_pose import match_identical_parts, part_accuracy, seat_distances, shape_chamfer, success
 from .ordering import kendall_tau
 from .stats import quantiles
 from .trajectory import average_chamfer, final_chamfer, trajectory_chamfers, translation_errors
 from .units import normalise
+
+# a simulated part is seated when its seat distance is at most this share of the assembly's longest side
+SEATED_TOLERANCE = 0.01
 
 
 @dataclass
@@ -95,12 +111,23 @@ class AssemblyResult:
     fcd: np.ndarray | None = None
     trans_err_sim: np.ndarray | None = None
     sim_failed: np.ndarray | None = None  # (N,) bool: blown up or missing, counts as wrong
+    seat_dist: np.ndarray | None = None  # (N,) seat distance of the executed final pose (normalised units)
     kd_plain: float = float("nan")  # tau without identical-part matching
 
     @property
     def sim_fcd(self) -> np.ndarray:
         """FCD for deciding simulated correctness and for the quartiles: +inf where the rollout failed."""
         return np.where(self.sim_failed, np.inf, self.fcd)
+
+    @property
+    def sim_seat_dist(self) -> np.ndarray:
+        """Seat distance with failed rollouts as +inf."""
+        return np.where(self.sim_failed, np.inf, self.seat_dist)
+
+    @property
+    def sim_seated(self) -> np.ndarray:
+        """(N,) bool: the rollout did not fail and the part ended within SEATED_TOLERANCE of home."""
+        return self.sim_seat_dist <= SEATED_TOLERANCE
 
     @property
     def sim_acd(self) -> np.ndarray:
@@ -139,7 +166,7 @@ def evaluate_assembly(gt: GroundTruth, pred_trajectories: np.ndarray, pred_steps
         ex = norm.trajectories[2]
         # no usable poses: ACD = FCD = inf; flagged (blown up) but finite: scored on
         # the poses the simulator produced, and counted as failed all the same
-        unusable = ~np.isfinite(ex).all(axis=(1, 2))
+        unusable = missing_poses(ex).any(axis=1)  # a NaN, inf or zero-quaternion pose anywhere in the rollout
         failed = np.asarray(executed_failed, bool) | unusable
         ex_final = np.where(unusable[:, None], np.nan, ex[:, -1])
         _, sim_partner = match_identical_parts(P, ex_final, G[:, -1], groups, cfg.match_clamp)
@@ -148,6 +175,7 @@ def evaluate_assembly(gt: GroundTruth, pred_trajectories: np.ndarray, pred_steps
         err = translation_errors(ex, G, sim_partner)
         err[unusable] = np.nan
         result.trans_err_sim, result.sim_failed = err, failed
+        result.seat_dist = seat_distances(P, ex_final, G[:, -1], sim_partner)
     return result
 
 
@@ -175,13 +203,15 @@ def metric_rows(results: list[AssemblyResult], cfg: MetricsConfig, variant: str,
                 rows.append(_row("pred_step", r.pred_steps[i], **keys))
             if r.acd is not None:
                 rows += [_row("acd", r.acd[i], **keys), _row("fcd", r.fcd[i], **keys), _row("sim_failed", r.sim_failed[i], **keys),
-                         _row("sim_part_correct", r.sim_fcd[i] <= thr, **keys)]
+                         _row("sim_part_correct", r.sim_fcd[i] <= thr, **keys), _row("seat_dist", r.seat_dist[i], **keys),
+                         _row("sim_seated", r.sim_seated[i], **keys)]
         a = {"assembly_id": aid, "n_steps": len(r.gt.part_ids), "kd": r.kd, "kd_plain": r.kd_plain, "scd": r.scd, "pa": part_accuracy(r.part_cd, thr), "sr": success(r.part_cd, thr)}
         if r.acd is not None:
-            a.update(sim_pa=part_accuracy(r.sim_fcd, thr), sim_sr=success(r.sim_fcd, thr))
+            a.update(sim_pa=part_accuracy(r.sim_fcd, thr), sim_sr=success(r.sim_fcd, thr),
+                     seated_pa=float(np.mean(r.sim_seated)), seated_sr=float(np.all(r.sim_seated)))
         per_asm.append(a)
     asm = pd.DataFrame(per_asm)
-    asm_metrics = ["n_steps", "scd", "pa", "sr"] + (["kd", "kd_plain"] if results[0].pred_steps is not None else []) + (["sim_pa", "sim_sr"] if simulated else [])
+    asm_metrics = ["n_steps", "scd", "pa", "sr"] + (["kd", "kd_plain"] if results[0].pred_steps is not None else []) + (["sim_pa", "sim_sr", "seated_pa", "seated_sr"] if simulated else [])
     for a in per_asm:
         rows += [_row(m, a[m], assembly_id=a["assembly_id"]) for m in asm_metrics if m in a]
 
@@ -203,6 +233,9 @@ def metric_rows(results: list[AssemblyResult], cfg: MetricsConfig, variant: str,
         for name, suffix, values in (("acd", "", sim_acd), ("fcd", "", sim_fcd), ("acd", "_executed", acd), ("fcd", "_executed", fcd)):
             for q, v in zip(cfg.quartiles, quantiles(values, cfg.quartiles)):
                 rows.append(_row(f"{name}_q{round(q * 100)}{suffix}", v))
+        seat = np.concatenate([r.sim_seat_dist for r in sim_results])
+        for q, v in zip(cfg.quartiles, quantiles(seat, cfg.quartiles)):
+            rows.append(_row(f"seat_dist_q{round(q * 100)}", v))
         rows.append(_row("n_failed_rollouts", np.concatenate([r.sim_failed for r in sim_results]).sum()))
         rows.append(_row("n_sim_assemblies", len(sim_results)))
         # per category over the simulated assemblies' parts

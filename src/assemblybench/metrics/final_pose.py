@@ -14,14 +14,23 @@ a pose with inf or a zero quaternion counts as missing too (``chamfer.missing_po
 - PA of an assembly = mean_i [cd_i <= threshold] (threshold 0.01, inclusive as
   in Manual-PA); SR = 1 if every part is correct else 0. Both are averaged over
   assemblies by the caller (per-shape mean, then mean).
+- Seat distance (``seat_distances``): the largest distance between the part's
+  points placed at a pose and at its matched true final pose, both ways (the
+  symmetric Hausdorff distance of the two placed point sets); +inf for a
+  missing pose. A chamfer averages squared distances, so a plug resting on
+  its socket's rim, a few percent of the assembly's size short, still counts
+  as correct in PA; the largest distance does not forgive that. Nearest points
+  rather than corresponding ones, so that a round plug turned about its own
+  axis (the same surface in the same place) is not called unseated.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
+from scipy.spatial import cKDTree
 
-from .chamfer import as_missing, chamfer_distance, relative_pose_chamfer
+from .chamfer import as_missing, chamfer_distance, missing_poses, relative_pose_chamfer
 from .units import place
 
 
@@ -72,3 +81,18 @@ def part_accuracy(cd: np.ndarray, threshold: float = 0.01) -> float:
 def success(cd: np.ndarray, threshold: float = 0.01) -> float:
     """SR of one assembly: 1.0 if every part has cd <= threshold, else 0.0."""
     return float(np.all(np.asarray(cd) <= threshold))
+
+
+def seat_distances(points: np.ndarray, poses: np.ndarray, gt_poses: np.ndarray, partner: np.ndarray | None = None) -> np.ndarray:
+    """(N,) seat distance of each part (module docstring): part i at `poses[i]` against
+    its points at ``gt_poses[partner[i]]`` (partner defaults to itself); +inf where
+    ``poses[i]`` is missing."""
+    n = len(points)
+    partner = np.arange(n) if partner is None else np.asarray(partner)
+    out = np.full(n, np.inf)
+    missing = missing_poses(poses)
+    for i in np.flatnonzero(~missing):
+        x = place(points[i][None], np.asarray(poses[i], float)[None])[0]
+        y = place(points[partner[i]][None], np.asarray(gt_poses[partner[i]], float)[None])[0]
+        out[i] = max(float(cKDTree(y).query(x)[0].max()), float(cKDTree(x).query(y)[0].max()))
+    return out

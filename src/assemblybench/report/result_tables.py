@@ -31,6 +31,9 @@ _MAIN_HEADERS = {
     "acd_q25": "ACD 25%", "acd_q50": "ACD 50%", "acd_q75": "ACD 75%",
     "fcd_q25": "FCD 25%", "fcd_q50": "FCD 50%", "fcd_q75": "FCD 75%",
     "sim_pa": "sim PA (%)", "sim_sr": "sim SR (%)",
+    # beyond the paper: every part within 1 % of the assembly's size of home (metrics.evaluation, seated success)
+    "seated_pa": "seated PA (%)", "seated_sr": "seated SR (%)",
+    "seat_dist_q50": "seat dist 50% (% size)", "seat_dist_q75": "seat dist 75% (% size)",
     "acd_q25_executed": "ACD 25% executed", "acd_q50_executed": "ACD 50% executed", "acd_q75_executed": "ACD 75% executed",
     "fcd_q25_executed": "FCD 25% executed", "fcd_q50_executed": "FCD 50% executed", "fcd_q75_executed": "FCD 75% executed",
     "macd": "mACD (1e-3)", "mfcd": "mFCD (1e-3)",

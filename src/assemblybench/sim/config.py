@@ -62,7 +62,9 @@ class SimConfig:
     friction_override: bool = False  # True: Newton's default mu and kf instead of the paper's 0
     unit_length: float = 10.0  # longest side of the assembly in simulation units
     max_triangles: int = 2500  # collision meshes above this are decimated
-    max_decimation_error: float = 0.01  # Hausdorff bound, fraction of the part's bounding-box diagonal
+    # Hausdorff bound, fraction of the part's bounding-box diagonal; the bound used is
+    # min(this x diagonal, collision_mesh.MAX_ABS_ERROR = 0.05 mm), so that decimation cannot close a clearance
+    max_decimation_error: float = 0.01
     max_substep_motion: float = 0.02  # simulation units a vertex may move per substep
     collide_every: int = 1  # substeps between collision-detection passes
     xpbd_iterations: int = 2
