@@ -26,6 +26,18 @@ of what holds. Add new fault guarantees here.
   dataset with no assembly. One bad assembly among several is a rejects row.
 - Every interpolation of a name, path or wildcard in a rule's shell command is shell
   quoted (``{x:q}``): a hostile variant name cannot run a command.
+- A rollout with a zero quaternion in any frame is a failed rollout (``sim_failed``).
+- A simulated part is *seated* only when no point of it ends farther than 1 % of the
+  assembly's longest side from home: a plug stopped above its socket, which PA
+  counts as correct, is not seated; a failed rollout never is.
+- Checkpoints and feature caches are read weights-only: a file holding anything but
+  plain tensors and containers is refused (naming the stage to rerun), never
+  unpickled; training over such a ``*_last.pt`` starts afresh. A run resumes when
+  map_location put the saved RNG state on a GPU.
+- The chat writer warns when the key or diagrams would travel over plain http to
+  another host, and asks again only after 429 and 5xx answers.
+- Killing Snakemake stops its running jobs and their pool workers within seconds,
+  also through the shell that runs a job and outlives Snakemake.
 """
 
 import os
@@ -312,3 +324,291 @@ def test_every_shell_interpolation_is_quoted():
                 if m.group(1) not in UNQUOTED_OK and not (m.group(2) or "").endswith("q"):
                     unquoted.append(f"{path.name}:{name}:{m.group(0)}")
     assert not unquoted, f"unquoted shell interpolations: {unquoted}"
+
+
+# ---------------------------------------------------------------- a seated part, not just a close one
+
+def _box_corners(x: float, y: float, z: float) -> np.ndarray:
+    return np.array([[sx * x / 2, sy * y / 2, sz * z / 2] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+
+
+def _plug_in_socket(plug_final: np.ndarray) -> tuple[GroundTruth, np.ndarray]:
+    """A 0.1 m socket (8 corner points) and a 20 x 20 x 40 mm plug; the plug's rollout ends at `plug_final`."""
+    points = np.stack([_box_corners(0.1, 0.1, 0.05)[:8], _box_corners(0.02, 0.02, 0.04)])
+    home = np.array([1.0, 0, 0, 0, 0, 0, 0])
+    trajs = np.stack([np.tile(home, (T, 1)), np.tile(home, (T, 1))])
+    gt = GroundTruth("plug", 10.0, ["socket", "plug"], np.array([0, 1]), ["stationary", "insertion"], points, trajs)
+    executed = trajs.copy()
+    executed[1, -1] = plug_final
+    return gt, executed
+
+
+@pytest.mark.parametrize("plug_final,seated", [
+    ([1.0, 0, 0, 0, 0, 0, 0.003], False),  # stopped 3 mm (3 % of the assembly) above home: PA still counts it
+    ([1.0, 0, 0, 0, 0, 0, 0.0005], True),  # 0.5 mm short: within 1 % of the 0.1 m assembly
+    ([np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4), 0, 0, 0], True),  # fully in, turned 90 deg about its own axis
+])
+def test_a_plug_stopped_above_its_socket_is_not_seated(plug_final, seated):
+    from assemblybench.metrics.evaluation import metric_rows
+
+    gt, executed = _plug_in_socket(np.array(plug_final))
+    cfg = MetricsConfig()
+    r = evaluate_assembly(gt, gt.trajectories, None, cfg, executed=executed, executed_failed=np.zeros(2, bool))
+    # by hand, in normalised units (x 10): 3 mm up is 0.03, every corner 0.03 from its true place, so the
+    # seat distance is 0.03 > 0.01 and the squared chamfer 0.03^2 + 0.03^2 = 0.0018 <= 0.01 (PA counts it)
+    dz = 10 * plug_final[6]
+    assert r.seat_dist[0] == 0 and r.seat_dist[1] == pytest.approx(dz, abs=1e-12)
+    assert r.fcd[1] == pytest.approx(2 * dz**2, abs=1e-12) and r.fcd[1] <= cfg.pa_threshold
+    assert r.sim_seated.tolist() == [True, seated]
+    agg = metric_rows([r], cfg, "v", "gt_order")
+    agg = dict(zip(agg[agg.assembly_id.isna() & agg.category.isna() & agg.step.isna() & agg.k.isna()].metric,
+                   agg[agg.assembly_id.isna() & agg.category.isna() & agg.step.isna() & agg.k.isna()].value))
+    assert agg["sim_pa"] == 1.0 and agg["sim_sr"] == 1.0
+    assert agg["seated_pa"] == (1.0 if seated else 0.5) and agg["seated_sr"] == (1.0 if seated else 0.0)
+    # quartiles of the two parts' seat distances (0 and dz), linear interpolation
+    assert agg["seat_dist_q50"] == pytest.approx(dz / 2) and agg["seat_dist_q75"] == pytest.approx(0.75 * dz)
+
+
+def test_a_failed_rollout_is_never_seated():
+    gt, executed = _plug_in_socket(np.array([1.0, 0, 0, 0, 0, 0, 0]))
+    r = evaluate_assembly(gt, gt.trajectories, None, MetricsConfig(), executed=executed,
+                          executed_failed=np.array([False, True]))  # blown up, though it ended home
+    assert r.seat_dist[1] == 0 and r.sim_seated.tolist() == [True, False] and np.isinf(r.sim_seat_dist[1])
+
+
+def test_a_zero_quaternion_in_a_rollout_flags_it_failed():
+    gt = _truth()
+    executed = gt.trajectories.copy()
+    executed[0, 1, :4] = 0.0  # one frame of the base's rollout, not its last; the rollout was not flagged
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = evaluate_assembly(gt, gt.trajectories, None, MetricsConfig(), executed=executed,
+                              executed_failed=np.zeros(3, bool))
+    assert r.sim_failed.tolist() == [True, False, False]
+    assert np.isinf(r.acd[0]) and np.isinf(r.seat_dist[0]) and not r.sim_seated[0]
+
+
+# ---------------------------------------------------------------- files under results/ never run code
+
+class _RunsCode:
+    """Unpickling this touches a file: what a hostile checkpoint could do instead."""
+
+    def __init__(self, marker):
+        self.marker = marker
+
+    def __reduce__(self):
+        return (Path.touch, (self.marker,))
+
+
+def test_a_checkpoint_or_feature_cache_that_holds_code_is_refused_unrun(tmp_path):
+    import torch
+
+    from assemblybench.features.cache import cache_path, load_cached
+    from assemblybench.models.checkpoint import load_model
+
+    marker = tmp_path / "ran"
+    torch.save({"spec": _RunsCode(marker), "model_state": {}}, tmp_path / "order.pt")
+    with pytest.raises(ValueError, match="not a plain-tensor checkpoint.*rerun the train stage"):
+        load_model(tmp_path / "order.pt")
+    path = cache_path(tmp_path / "features", "a")
+    path.parent.mkdir(parents=True)
+    torch.save({"image": _RunsCode(marker)}, path)
+    with pytest.raises(ValueError, match="not a plain-tensor feature cache.*rerun the features stage"):
+        load_cached(tmp_path / "features", "a")
+    # an older cache's numpy frame is refused the same way (the features stage encodes it afresh)
+    torch.save({"manual_frame": np.zeros(4)}, path)
+    with pytest.raises(ValueError, match="rerun the features stage"):
+        load_cached(tmp_path / "features", "a")
+    assert not marker.exists()
+
+
+def test_training_over_a_last_checkpoint_that_holds_code_starts_afresh(tmp_path):
+    import torch
+
+    from assemblybench.models.config import Variant
+    from assemblybench.training.loop import fit
+    from test_models_training import MODEL, config, synthetic
+
+    marker = tmp_path / "ran"
+    (tmp_path / "m").mkdir()
+    torch.save({"spec": _RunsCode(marker), "epoch": 0}, tmp_path / "m" / "trajectory_last.pt")
+    train = [synthetic(i, 3) for i in range(3)]
+    fit("trajectory", Variant("tiny"), MODEL, config(epochs=1), train, [], tmp_path / "m")
+    assert not marker.exists()
+    assert torch.load(tmp_path / "m" / "trajectory_last.pt", weights_only=True)["epoch"] == 0
+
+
+class _OnAnotherDevice:
+    """Stands in for the RNG state that map_location put on a GPU: torch.set_rng_state refuses it."""
+
+    def __init__(self, state):
+        self.state = state
+
+    def cpu(self):
+        return self.state
+
+
+def test_a_run_resumes_from_a_checkpoint_mapped_to_another_device(tmp_path, monkeypatch, caplog):
+    import logging
+
+    import torch
+
+    import assemblybench.training.loop as loop
+    from assemblybench.models.config import Variant
+    from test_models_training import MODEL, config, synthetic
+
+    with pytest.raises(TypeError):
+        torch.set_rng_state(_OnAnotherDevice(torch.get_rng_state()))  # what the resume used to do
+    train = [synthetic(i, 3) for i in range(3)]
+    loop.fit("trajectory", Variant("tiny"), MODEL, config(epochs=1), train, [], tmp_path)
+    real = loop.load_checkpoint
+
+    def mapped(path, map_location="cpu", stage="train"):
+        ckpt = real(path, map_location)
+        return {**ckpt, "rng": _OnAnotherDevice(ckpt["rng"])}
+
+    monkeypatch.setattr(loop, "load_checkpoint", mapped)
+    with caplog.at_level(logging.INFO, logger=loop.__name__):
+        loop.fit("trajectory", Variant("tiny"), MODEL, config(epochs=2), train, [], tmp_path)
+    assert "resuming after epoch 0" in caplog.text
+
+
+@pytest.mark.skipif(not __import__("torch").cuda.is_available(), reason="needs a CUDA device")
+def test_a_cuda_run_resumes(tmp_path):
+    import torch
+
+    from assemblybench.models.config import Variant
+    from assemblybench.training.loop import fit
+    from test_models_training import MODEL, config, synthetic
+
+    train = [synthetic(i, 3) for i in range(3)]
+    fit("trajectory", Variant("tiny"), MODEL, config(epochs=1, device="cuda"), train, [], tmp_path)
+    fit("trajectory", Variant("tiny"), MODEL, config(epochs=2, device="cuda"), train, [], tmp_path)  # resumes
+    assert torch.load(tmp_path / "trajectory_last.pt", weights_only=True)["epoch"] == 1
+
+
+# ---------------------------------------------------------------- the LLM writer: plain http, retries
+
+class _Status:
+    """A loopback chat server answering each request with the next status code (200 answers a name)."""
+
+    def __init__(self, codes):
+        import json
+        import threading
+        from http.server import BaseHTTPRequestHandler, HTTPServer
+
+        self.codes, self.seen = list(codes), []
+        outer = self
+
+        class Handler(BaseHTTPRequestHandler):
+            def do_POST(self):
+                self.rfile.read(int(self.headers["Content-Length"]))
+                code = outer.codes.pop(0)
+                outer.seen.append(code)
+                body = json.dumps({"choices": [{"message": {"content": '{"name": "Pin"}'}}]} if code == 200
+                                  else {"error": {"message": f"status {code}"}}).encode()
+                self.send_response(code)
+                self.send_header("Content-Length", str(len(body)))
+                self.end_headers()
+                self.wfile.write(body)
+
+            def log_message(self, *args):
+                pass
+
+        self.server = HTTPServer(("127.0.0.1", 0), Handler)
+        threading.Thread(target=self.server.serve_forever, daemon=True).start()
+        self.url = f"http://127.0.0.1:{self.server.server_address[1]}/v1"
+
+    def close(self):
+        self.server.shutdown()
+        self.server.server_close()
+
+
+@pytest.mark.parametrize("codes,answered", [
+    ([429, 503, 200], True),  # rate limit and server error: asked again
+    ([401, 200], False),  # a bad key: asking again cannot help, stop at once
+    ([404, 200], False),
+])
+def test_the_chat_writer_retries_only_rate_limits_and_server_errors(codes, answered, monkeypatch):
+    from assemblybench.manuals import writers
+
+    monkeypatch.setattr(writers.time, "sleep", lambda s: None)
+    server = _Status(codes)
+    try:
+        writer = writers.ChatCompletionsWriter(writers.ChatConfig(base_url=server.url, max_retries=2))
+        if answered:
+            assert "Pin" in writer.chat("name it", [])
+            assert server.seen == codes
+        else:
+            with pytest.raises(RuntimeError, match=f"refused: HTTP {codes[0]}"):
+                writer.chat("name it", [])
+            assert server.seen == codes[:1]
+    finally:
+        server.close()
+
+
+def test_the_chat_writer_warns_when_the_key_would_travel_over_plain_http(monkeypatch, caplog):
+    import logging
+
+    from assemblybench.manuals import writers
+
+    monkeypatch.setenv("OPENAI_API_KEY", "secret")
+    with caplog.at_level(logging.WARNING, logger=writers.__name__):
+        writers.ChatCompletionsWriter(writers.ChatConfig(base_url="http://llm.example.org/v1"))
+        assert "plain http" in caplog.text and "API key" in caplog.text and "secret" not in caplog.text
+        caplog.clear()
+        # https, or a server on this machine (nothing leaves the host): no warning
+        for url in ("https://llm.example.org/v1", "http://127.0.0.1:8000/v1", "http://localhost:8000/v1", "http://[::1]:8000/v1"):
+            writers.ChatCompletionsWriter(writers.ChatConfig(base_url=url))
+        assert caplog.text == ""
+
+
+# ---------------------------------------------------------------- a killed workflow leaves no job running
+
+_JOB = """
+import multiprocessing, os, time
+from assemblybench.cli import die_with_parent
+die_with_parent(0.2)
+worker = multiprocessing.get_context("spawn").Process(target=time.sleep, args=(120,))
+worker.start()
+print(os.getpid(), worker.pid, flush=True)
+time.sleep(120)
+"""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
+@pytest.mark.parametrize("through_a_shell", [False, True])
+def test_killing_the_workflow_stops_its_jobs_and_their_workers(tmp_path, through_a_shell):
+    """A job (and its spawned pool worker) stops within seconds of a SIGKILL to Snakemake, also where
+    the job's parent is the shell Snakemake started, which outlives it."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    (tmp_path / "job.py").write_text(_JOB)
+    job = [sys.executable, str(tmp_path / "job.py")]
+    command = ["bash", "-c", f"{' '.join(job)}; sleep 120"] if through_a_shell else job
+    # a process called snakemake that starts the job and would outlive it
+    (tmp_path / "snakemake").write_text(f"import subprocess, time\nsubprocess.Popen({command!r})\ntime.sleep(120)\n")
+    top = subprocess.Popen([sys.executable, str(tmp_path / "snakemake")], stdout=subprocess.PIPE, text=True, cwd=tmp_path)
+    try:
+        job_pid, worker_pid = map(int, top.stdout.readline().split())
+        assert _alive(job_pid) and _alive(worker_pid)
+        top.send_signal(signal.SIGKILL)
+        top.wait()
+        deadline = time.monotonic() + 10
+        while (_alive(job_pid) or _alive(worker_pid)) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not _alive(job_pid) and not _alive(worker_pid)
+    finally:
+        for pid in (locals().get("job_pid"), locals().get("worker_pid")):
+            if pid and _alive(pid):
+                os.kill(pid, signal.SIGKILL)
