@@ -119,7 +119,7 @@ model:
   order_layers: 1
   part_layers: 2
   time_layers: 2
-  dropout: 0.0
+  dropout: 0.1          # paper: not stated; 0.1 raised validation PA from 23.8 to 35.1 % together with lr 1e-3 (README)
   pointnet_channels: [64, 64, 64, 128, 256]   # paper: [64, 64, 64, 128, 1024]
   max_parts: 20         # larger assemblies are skipped by name (paper: 2..20 parts)
 
@@ -127,7 +127,7 @@ train:
   epochs: 100           # trajectory model (paper: 1000); the epoch of lowest validation loss is kept
   order_epochs: 30
   batch_size: 16
-  lr: 5.0e-4            # paper: 4e-5 over 1000 epochs
+  lr: 1.0e-3            # paper: 4e-5 over 1000 epochs; chosen on the validation split (README)
   weight_decay: 1.0e-4
   betas: [0.9, 0.999]
   lr_step_epochs: 0
