@@ -1,5 +1,5 @@
 # Default scale: the whole paper, small, on 2 CPU cores (the aim is an hour; README says what was measured).
-# Every key is described in workflow/schemas/config.schema.yaml.
+# Every key is described in src/assemblybench/config/config.schema.yaml.
 name: default
 seed: 0
 variants: config/variants.tsv
