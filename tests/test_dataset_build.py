@@ -1,5 +1,6 @@
 """The dataset stage on real inputs: procedural families and an imported real assembly."""
 
+import json
 import shutil
 
 import numpy as np
@@ -65,6 +66,10 @@ def test_a_rebuild_resumes_from_the_cache_and_gives_the_same_tables(built):
     after = schema.read_table(out / "trajectories.parquet")
     synthetic = before[~before.assembly_id.str.startswith("real_")].reset_index(drop=True)
     assert after.equals(synthetic)
+    # the per-assembly cache is plain JSON (data, never code to run on loading)
+    cached = sorted((out / "cache").rglob("*.json"))
+    assert len(cached) == 5 and not list((out / "cache").rglob("*.pkl"))
+    assert all("rejects" in json.loads(f.read_text()) for f in cached)
 
 
 def test_bad_config_entries_name_the_problem(tmp_path):

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import pickle
 import time
 from dataclasses import asdict, dataclass, field
 from multiprocessing import get_context
@@ -189,16 +188,24 @@ def source_key(source: Source) -> str:
     return hashlib.sha256(key.encode()).hexdigest()[:16]
 
 
+def _plain(value):
+    """A numpy scalar as the Python number it holds (JSON writes Python numbers exactly)."""
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"cannot cache a {type(value).__name__} in the dataset cache")
+
+
 def _cached_build(args) -> dict:
     source, cfg, planner, trajectory, out_dir, digest = args
-    cache = out_dir / "cache" / digest / f"{source.assembly_id}_{source_key(source)}.pkl"
+    # JSON, not pickle: a results folder from someone else can hold data but never code
+    cache = out_dir / "cache" / digest / f"{source.assembly_id}_{source_key(source)}.json"
     if cache.exists():
-        return pickle.loads(cache.read_bytes())
+        return json.loads(cache.read_text())
     rows = build_one(source, cfg, planner, trajectory, out_dir)
     tmp = cache.with_suffix(".tmp")
-    tmp.write_bytes(pickle.dumps(rows))
+    tmp.write_text(json.dumps(rows, default=_plain))
     tmp.replace(cache)  # atomic: a crash leaves either nothing or a whole result
-    return rows
+    return json.loads(cache.read_text())  # the cached form, so a rebuild from the cache gives the same tables
 
 
 class DatasetInputError(ValueError):
