@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 @dataclass
 class MetricsConfig:
-    """Mirrors ``metrics:`` in config/config.yaml; see workflow/schemas/config.schema.yaml."""
+    """Mirrors ``metrics:`` in config/config.yaml; see src/assemblybench/config/config.schema.yaml."""
 
     split: str | None = "test"  # assemblies evaluated; None = all
     pa_threshold: float = 0.01  # a part is correct when its chamfer is <= this (normalised units)
