@@ -241,7 +241,9 @@ def build_dataset(cfg: DatasetConfig, planner: PlannerConfig, trajectory: Trajec
     (out_dir / "cache" / digest).mkdir(parents=True, exist_ok=True)
     jobs = [(s, cfg, planner, trajectory, out_dir, digest) for s in sources]
     if cfg.workers > 1 and len(jobs) > 1:
-        with get_context("spawn").Pool(cfg.workers) as pool:
+        from ..cli import die_with_parent  # a worker stops when its job does (killed, say)
+
+        with get_context("spawn").Pool(cfg.workers, initializer=die_with_parent) as pool:
             results = list(tqdm(pool.imap(_cached_build, jobs), total=len(jobs), desc="assemblies", unit="asm"))
     else:
         results = [_cached_build(j) for j in tqdm(jobs, desc="assemblies", unit="asm")]

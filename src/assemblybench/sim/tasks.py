@@ -191,7 +191,9 @@ def simulate_table(predictions: pd.DataFrame, dataset_root: str | Path, out: str
     log.info("%d assemblies in %d chunks, %d cached, %d to simulate", len(ids), len(paths), len(paths) - len(jobs), len(jobs))
     bar = tqdm(total=len(paths), initial=len(paths) - len(jobs), desc="simulate", unit="chunk")
     if config.workers > 1 and len(jobs) > 1:
-        with ProcessPoolExecutor(config.workers) as pool:
+        from ..cli import die_with_parent  # a worker stops when its job does (killed, say)
+
+        with ProcessPoolExecutor(config.workers, initializer=die_with_parent) as pool:
             for _ in pool.map(_run_chunk, jobs):
                 bar.update(1)
     else:
