@@ -33,7 +33,8 @@ of what holds. Add new fault guarantees here.
 - Checkpoints and feature caches are read weights-only: a file holding anything but
   plain tensors and containers is refused (naming the stage to rerun), never
   unpickled; training over such a ``*_last.pt`` starts afresh. A run resumes when
-  map_location put the saved RNG state on a GPU.
+  map_location put the saved RNG state on a GPU. The dataset's per-assembly cache is
+  JSON, never pickle (checked in ``test_dataset_build.py``).
 - The chat writer warns when the key or diagrams would travel over plain http to
   another host, and asks again only after 429 and 5xx answers.
 - Killing Snakemake stops its running jobs and their pool workers within seconds,
