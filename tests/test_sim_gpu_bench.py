@@ -37,7 +37,8 @@ def test_tasks_round_trip_through_arrays_with_references():
     task = collision_task(_task(), SimConfig())
     ref = _result(task.trajectory + 0.001)
     arrays = tasks_to_arrays({"s": task}, {"s": ref})
-    assert arrays["s/moving_v"].dtype == np.float32 and arrays["s/moving_f"].dtype == np.int32
+    moving = int(arrays["s/moving_mesh"])
+    assert arrays[f"mesh{moving}_v"].dtype == np.float32 and arrays[f"mesh{moving}_f"].dtype == np.int32
     tasks, refs = tasks_from_arrays(arrays)
     back = tasks["s"]
     np.testing.assert_array_equal(back.moving_mesh.vertices, task.moving_mesh.vertices)
@@ -118,3 +119,37 @@ def test_exported_config_travels_with_the_tasks():
     assert config_of(arrays) == SimConfig()  # an export without settings: the defaults
     arrays["sim_config"] = np.array(json.dumps(dataclasses.asdict(config)))
     assert config_of(arrays) == config.with_(device="auto")
+
+
+def test_meshes_shared_by_tasks_are_stored_once_and_shared_again():
+    a, b = collision_task(_task(), SimConfig()), collision_task(_task(T=6), SimConfig())
+    arrays = tasks_to_arrays({"a": a, "b": b})
+    assert sum(1 for k in arrays if k.startswith("mesh") and k.endswith("_v")) == 2  # box and block, once each
+    tasks, _ = tasks_from_arrays(arrays)
+    assert tasks["a"].moving_mesh is tasks["b"].moving_mesh
+    assert tasks["a"].fixed_meshes[0] is tasks["b"].fixed_meshes[0]
+    np.testing.assert_array_equal(tasks["b"].trajectory, b.trajectory)
+
+
+def test_older_exports_with_meshes_per_task_still_load():
+    task = collision_task(_task(), SimConfig())
+    old = {"names": np.array(["s"]), "s/n_fixed": np.array(1), "s/fixed0_v": np.asarray(task.fixed_meshes[0].vertices, np.float32),
+           "s/fixed0_f": np.asarray(task.fixed_meshes[0].faces, np.int32), "s/fixed_poses": task.fixed_poses,
+           "s/moving_v": np.asarray(task.moving_mesh.vertices, np.float32),
+           "s/moving_f": np.asarray(task.moving_mesh.faces, np.int32), "s/trajectory": task.trajectory,
+           "s/scale": np.array(task.scale)}
+    back, refs = tasks_from_arrays(old)
+    np.testing.assert_array_equal(back["s"].moving_mesh.faces, task.moving_mesh.faces)
+    assert refs["s"] == {}
+
+
+def test_model_stats_count_models_and_buffer_use():
+    from assemblybench.bench.gpu import model_stats
+
+    info = lambda n, peak: {"worlds_in_model": n, "reducer_peak": peak, "reducer_capacity": 100, "peak_contacts": 3}  # noqa: E731
+    results = [_result(np.zeros((2, 7))) for _ in range(5)]
+    for r, i in zip(results, [info(3, 30)] * 3 + [info(2, 50)] * 2):
+        r.info = i
+    stats = model_stats(results)
+    assert stats["models"] == 2 and stats["largest_model_worlds"] == 3
+    assert stats["reducer_peak"] == 50 and stats["reducer_peak_per_world"] == 25 and stats["contacts_dropped"] == 0

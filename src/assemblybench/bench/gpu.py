@@ -35,6 +35,7 @@ from __future__ import annotations
 import argparse
 import cProfile
 import dataclasses
+import hashlib
 import io
 import json
 import pstats
@@ -85,17 +86,30 @@ def collision_task(task: RolloutTask, config: SimConfig) -> RolloutTask:
     )
 
 
+def _mesh_key(m: trimesh.Trimesh) -> str:
+    v = np.ascontiguousarray(m.vertices, np.float32)
+    f = np.ascontiguousarray(m.faces, np.int32)
+    return hashlib.sha1(v.tobytes() + b"|" + f.tobytes()).hexdigest()
+
+
 def tasks_to_arrays(tasks: dict[str, RolloutTask], references: dict[str, RolloutResult] | None = None) -> dict:
-    """Flat {name/field: array} of the tasks (and their reference results) for ``np.savez``."""
+    """Flat {name/field: array} of the tasks (and their reference results) for ``np.savez``; each
+    distinct mesh is stored once (``mesh<i>_v`` / ``mesh<i>_f``) and tasks name theirs by index."""
     out: dict[str, np.ndarray] = {"names": np.array(list(tasks))}
+    index: dict[str, int] = {}
+
+    def mesh_id(m) -> int:
+        key = _mesh_key(m)
+        if key not in index:
+            index[key] = len(index)
+            out[f"mesh{index[key]}_v"] = np.asarray(m.vertices, np.float32)
+            out[f"mesh{index[key]}_f"] = np.asarray(m.faces, np.int32)
+        return index[key]
+
     for name, t in tasks.items():
-        out[f"{name}/n_fixed"] = np.array(len(t.fixed_meshes))
-        for j, m in enumerate(t.fixed_meshes):
-            out[f"{name}/fixed{j}_v"] = np.asarray(m.vertices, np.float32)
-            out[f"{name}/fixed{j}_f"] = np.asarray(m.faces, np.int32)
+        out[f"{name}/fixed_meshes"] = np.array([mesh_id(m) for m in t.fixed_meshes], np.int64)
         out[f"{name}/fixed_poses"] = np.asarray(t.fixed_poses, float).reshape(-1, 7)
-        out[f"{name}/moving_v"] = np.asarray(t.moving_mesh.vertices, np.float32)
-        out[f"{name}/moving_f"] = np.asarray(t.moving_mesh.faces, np.int32)
+        out[f"{name}/moving_mesh"] = np.array(mesh_id(t.moving_mesh))
         out[f"{name}/trajectory"] = np.asarray(t.trajectory, float)
         out[f"{name}/scale"] = np.array(float(t.scale))
         if references and name in references:
@@ -107,15 +121,29 @@ def tasks_to_arrays(tasks: dict[str, RolloutTask], references: dict[str, Rollout
 
 
 def tasks_from_arrays(arrays) -> tuple[dict[str, RolloutTask], dict[str, dict]]:
-    """Inverse of `tasks_to_arrays`: ({name: task}, {name: reference fields, possibly empty})."""
+    """Inverse of `tasks_to_arrays`: ({name: task}, {name: reference fields, possibly empty}).
+    Reads the older layout (meshes stored per task, ``<name>/fixed<j>_v``) too. Tasks that share a
+    stored mesh share one trimesh object (so the simulator builds its collision mesh once)."""
     tasks, refs = {}, {}
+    meshes: dict[int, trimesh.Trimesh] = {}
+
+    def stored(i: int) -> trimesh.Trimesh:
+        if i not in meshes:
+            meshes[i] = trimesh.Trimesh(arrays[f"mesh{i}_v"], arrays[f"mesh{i}_f"], process=False)
+        return meshes[i]
+
     for name in [str(n) for n in arrays["names"]]:
-        mesh = lambda p: trimesh.Trimesh(arrays[f"{name}/{p}_v"], arrays[f"{name}/{p}_f"], process=False)  # noqa: E731
-        n_fixed = int(arrays[f"{name}/n_fixed"])
+        if f"{name}/moving_mesh" in arrays:
+            fixed = [stored(int(i)) for i in np.asarray(arrays[f"{name}/fixed_meshes"]).reshape(-1)]
+            moving = stored(int(arrays[f"{name}/moving_mesh"]))
+        else:
+            mesh = lambda p: trimesh.Trimesh(arrays[f"{name}/{p}_v"], arrays[f"{name}/{p}_f"], process=False)  # noqa: E731
+            fixed = [mesh(f"fixed{j}") for j in range(int(arrays[f"{name}/n_fixed"]))]
+            moving = mesh("moving")
         tasks[name] = RolloutTask(
-            fixed_meshes=[mesh(f"fixed{j}") for j in range(n_fixed)],
-            fixed_poses=np.asarray(arrays[f"{name}/fixed_poses"], float),
-            moving_mesh=mesh("moving"),
+            fixed_meshes=fixed,
+            fixed_poses=np.asarray(arrays[f"{name}/fixed_poses"], float).reshape(-1, 7),
+            moving_mesh=moving,
             trajectory=np.asarray(arrays[f"{name}/trajectory"], float),
             scale=float(arrays[f"{name}/scale"]),
             key=(name,),
@@ -185,6 +213,63 @@ def export_tasks(dataset_root, out: str | Path, config: SimConfig, n_real: int =
     arrays["sim_config"] = np.array(json.dumps(dataclasses.asdict(config)))
     np.savez_compressed(out, **arrays)
     return refs
+
+
+def ground_truth_tasks(dataset_root, split: str = "test") -> dict[str, RolloutTask]:
+    """Every step of `split` that has a fixed part to collide with, its true trajectory commanded
+    (what ``simulate-gt`` replays), named ``<assembly>_step<step>``."""
+    from ..io.dataset import Dataset
+    from ..sim.tasks import assembly_tasks
+
+    dataset = Dataset(dataset_root)
+    traj = dataset.trajectories
+    tasks = {}
+    for aid in sorted(dataset.ids(split)):
+        for step, _, _, task, _ in assembly_tasks(traj[traj.assembly_id == aid], dataset):
+            if task is not None and task.fixed_meshes:
+                tasks[f"{aid}_step{step}"] = task
+    return tasks
+
+
+def references_from_rollouts(path, tasks: dict[str, RolloutTask]) -> dict[str, RolloutResult]:
+    """CPU results of the tasks from a ROLLOUTS table (``simulation/ground_truth*.parquet`` of a run),
+    for the steps it holds."""
+    import pandas as pd
+
+    table = pd.read_parquet(path)
+    out = {}
+    for (aid, step), rows in table.groupby(["assembly_id", "step"]):
+        name = f"{aid}_step{int(step)}"
+        if name in tasks:
+            rows = rows.sort_values("k")
+            ex = rows[["qw", "qx", "qy", "qz", "tx", "ty", "tz"]].to_numpy(float)
+            out[name] = RolloutResult(ex, rows.contact.to_numpy(bool), bool(rows.blown_up.any()), None, 0, 0.0)
+    return out
+
+
+def export_ground_truth(dataset_root, out: str | Path, config: SimConfig, references: dict[str, str],
+                        split: str = "test") -> dict:
+    """Write the true steps of `split` as collision-mesh tasks (each distinct mesh once) with, per
+    named reference setting, the CPU results of a run's ROLLOUTS table (``references``: name -> path)."""
+    cpu = config.with_(device="cpu")
+    tasks = {n: collision_task(t, cpu) for n, t in ground_truth_tasks(dataset_root, split).items()}
+    small = lambda t: all(len(m.faces) <= cpu.max_triangles for m in [t.moving_mesh, *t.fixed_meshes])  # noqa: E731
+    left_out = [n for n, t in tasks.items() if not small(t)]
+    for name in left_out:
+        del tasks[name]
+    arrays = tasks_to_arrays(tasks)
+    for ref_name, path in references.items():
+        for name, r in references_from_rollouts(path, tasks).items():
+            arrays[f"{name}/cpu_{ref_name}"] = r.executed
+            arrays[f"{name}/cpu_{ref_name}_blown_up"] = np.array(r.blown_up)
+    arrays["sim_config"] = np.array(json.dumps(dataclasses.asdict(config)))
+    arrays["left_out"] = np.array(left_out, dtype=str)
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(out, **arrays)
+    summary = {"tasks": len(tasks), "left_out": left_out, "references": {
+        k: sum(f"{n}/cpu_{k}" in arrays for n in tasks) for k in references}}
+    print(json.dumps(summary), flush=True)
+    return summary
 
 
 def config_of(arrays) -> SimConfig:
@@ -264,6 +349,7 @@ def bench_scene(
         row["batched"][str(n)] = {
             "seconds": seconds,
             "rollouts_per_s": n / seconds,
+            **model_stats(batch),
             "equal_to_single": bool(all(np.array_equal(b.executed, res.executed) for b in batch)),
             "max_diff_to_single_mm": 1000 * float(max(np.abs(b.executed[:, 4:] - res.executed[:, 4:]).max() for b in batch)),
         }
@@ -281,6 +367,118 @@ def bench_scene(
         }
         print(f"  eager {n} worlds: {seconds:.2f} s, {n / seconds:.1f} rollouts/s", flush=True)
     return row
+
+
+def model_stats(results: list[RolloutResult]) -> dict:
+    """How a batch was split into Newton models and how full their contact-reduction buffers got."""
+    info = [r.info for r in results if r.info]
+    if not info:
+        return {}
+    models = sum(1.0 / i.get("worlds_in_model", 1) for i in info)
+    return {
+        "models": int(round(models)),
+        "largest_model_worlds": max(i.get("worlds_in_model", 0) for i in info),
+        "reducer_peak": max(i.get("reducer_peak", 0) for i in info),
+        "reducer_capacity": max(i.get("reducer_capacity", 0) for i in info),
+        "reducer_peak_per_world": max(i.get("reducer_peak", 0) / max(i.get("worlds_in_model", 1), 1) for i in info),
+        "contacts_dropped": sum(bool(i.get("contacts_dropped")) for i in info),
+        "peak_contacts": max(i.get("peak_contacts", 0) for i in info),
+    }
+
+
+def profile_kernels(task: RolloutTask, config: SimConfig, n: int, intervals: int = 2, top: int = 30) -> list[dict]:
+    """GPU time per kernel of one eager batch of `n` copies of `task`, cut to `intervals` intervals
+    (warp's CUDA activity timing; graphs hide their kernels from it)."""
+    import warp as wp
+
+    short = dataclasses.replace(task, trajectory=np.asarray(task.trajectory)[: intervals + 1])
+    rollout_batch([short], config)  # load kernels outside the timing
+    wp.timing_begin(cuda_filter=wp.TIMING_KERNEL | wp.TIMING_KERNEL_BUILTIN | wp.TIMING_MEMCPY | wp.TIMING_MEMSET)
+    start = time.perf_counter()
+    rollout_batch([short] * n, config.with_(batch_size=n), cuda_graph=False)
+    wall = time.perf_counter() - start
+    results = wp.timing_end()
+    totals: dict[str, list] = {}
+    for r in results:
+        t = totals.setdefault(r.name, [0, 0.0])
+        t[0] += 1
+        t[1] += r.elapsed
+    gpu_ms = sum(t[1] for t in totals.values())
+    rows = [{"kernel": k, "launches": c, "ms": ms, "share": ms / gpu_ms if gpu_ms else 0.0}
+            for k, (c, ms) in sorted(totals.items(), key=lambda kv: -kv[1][1])[:top]]
+    rows.insert(0, {"kernel": "(all, wall s)", "launches": sum(t[0] for t in totals.values()), "ms": gpu_ms, "share": wall})
+    return rows
+
+
+def run_replay(tasks_path, out_dir, settings, worlds: int = 2048, cuda_graph: bool = True) -> dict:
+    """Replay every exported true step under each setting (``name:key=value,...``; ``ref=<name>``
+    names the CPU reference it is compared with): once as one batch of all steps, and once tiled
+    to `worlds` worlds for the rate (each copy must equal the untiled result). Per setting: the
+    share of steps that reach their goal, blow-ups, agreement with the CPU, rollouts/s, buffers."""
+    import warp as wp
+
+    arrays = np.load(tasks_path)
+    base = config_of(arrays)
+    tasks, _ = tasks_from_arrays(arrays)
+    names = list(tasks)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    report: dict = {"device_name": wp.get_device(resolve_device(base.device)).name, "steps": len(names),
+                    "left_out": [str(x) for x in arrays["left_out"]] if "left_out" in arrays else [], "settings": {}}
+    for text in settings:
+        name, overrides = parse_setting(text)
+        ref = overrides.pop("ref", None)
+        config = base.with_(**overrides)
+        entry: dict = {"overrides": overrides, "reference": ref}
+        report["settings"][name] = entry
+        try:
+            start = time.perf_counter()
+            rollout_batch([tasks[names[0]]], config, cuda_graph=cuda_graph)
+            entry["warmup_s"] = time.perf_counter() - start
+            start = time.perf_counter()
+            once = rollout_batch([tasks[n] for n in names], config.with_(batch_size=max(len(names), 1)), cuda_graph=cuda_graph)
+            entry["all_steps_s"] = time.perf_counter() - start
+        except Exception as exc:  # noqa: BLE001 -- recorded; the other settings go on
+            entry["error"] = f"{type(exc).__name__}: {exc}"[:500]
+            print(f"[{name}] failed: {entry['error']}", flush=True)
+            continue
+        rows = {}
+        for n, res in zip(names, once):
+            task = tasks[n]
+            row = {"reached": reached(task, res.executed[-1]), "blown_up": bool(res.blown_up),
+                   "final_error_mm": 1000 * final_error(task, res.executed[-1])}
+            key = f"{n}/cpu_{ref}"
+            if ref and key in arrays:
+                cpu = np.asarray(arrays[key])
+                row["cpu_reached"] = reached(task, cpu[-1])
+                row["cpu_blown_up"] = bool(arrays[f"{key}_blown_up"])
+                row["agrees"] = row["cpu_reached"] == row["reached"] and row["cpu_blown_up"] == row["blown_up"]
+            rows[n] = row
+        entry["reached_share"] = float(np.mean([r["reached"] for r in rows.values()]))
+        entry["blown_up"] = int(sum(r["blown_up"] for r in rows.values()))
+        compared = [r for r in rows.values() if "agrees" in r]
+        entry["cpu_compared"] = len(compared)
+        entry["cpu_agrees"] = int(sum(r["agrees"] for r in compared))
+        entry["cpu_reached_share"] = float(np.mean([r["cpu_reached"] for r in compared])) if compared else None
+        entry["gpu_reached_share_on_compared"] = float(np.mean([r["reached"] for r in compared])) if compared else None
+        entry["all_steps_stats"] = model_stats(once)
+        entry["rows"] = rows
+        print(f"[{name}] {len(names)} steps in {entry['all_steps_s']:.1f} s: reached {entry['reached_share']:.3f}, "
+              f"blown up {entry['blown_up']}, CPU agrees {entry['cpu_agrees']}/{entry['cpu_compared']}", flush=True)
+        if worlds > 0:
+            reps = int(np.ceil(worlds / len(names)))
+            tiled = [tasks[n] for n in names] * reps
+            tiled = tiled[:worlds]
+            start = time.perf_counter()
+            res = rollout_batch(tiled, config.with_(batch_size=worlds), cuda_graph=cuda_graph)
+            seconds = time.perf_counter() - start
+            equal = all(np.array_equal(r.executed, once[i % len(names)].executed) for i, r in enumerate(res))
+            entry["tiled"] = {"worlds": len(tiled), "seconds": seconds, "rollouts_per_s": len(tiled) / seconds,
+                              "equal_to_untiled": bool(equal), **model_stats(res)}
+            print(f"[{name}] {len(tiled)} worlds: {seconds:.1f} s, {len(tiled) / seconds:.1f} rollouts/s, "
+                  f"equal {equal}, {entry['tiled']}", flush=True)
+        (out_dir / "gpu_replay.json").write_text(json.dumps(report, indent=1, default=str))
+    return report
 
 
 def profile_batch(task: RolloutTask, config: SimConfig, n: int, top: int = 25, cuda_graph: bool = False) -> str:
@@ -394,19 +592,50 @@ def main(argv=None) -> None:
     be.add_argument("--profile-worlds", type=int, default=0, help="also profile one batch of this many worlds")
     be.add_argument("--settings", nargs="+", default=["exported"],
                     help="name or name:key=value,... (SimConfig overrides of the exported config), each timed in turn")
+    be.add_argument("--kernel-profile-worlds", type=int, default=0,
+                    help="also time every kernel of one eager 2-interval batch of this many worlds (first scene)")
+    eg = sub.add_parser("export-gt", help="write every true step of a split (+ CPU results of a run) to an .npz")
+    eg.add_argument("--dataset", required=True)
+    eg.add_argument("--out", required=True)
+    eg.add_argument("--split", default="test")
+    eg.add_argument("--config", default=None)
+    eg.add_argument("--reference", nargs="*", default=[], help="name=ROLLOUTS.parquet of the same dataset (CPU results)")
+    re_ = sub.add_parser("replay", help="replay the exported true steps under each setting")
+    re_.add_argument("--tasks", required=True)
+    re_.add_argument("--out", required=True)
+    re_.add_argument("--worlds", type=int, default=2048, help="also time the steps tiled to this many worlds (0: no)")
+    re_.add_argument("--no-cuda-graph", action="store_true")
+    re_.add_argument("--settings", nargs="+", default=["exported"], help="name:key=value,...,ref=<reference name>")
     args = parser.parse_args(argv)
-    if args.cmd == "export":
-        config = SimConfig()
-        if args.config:
-            from ..config import load_config
 
-            config = SimConfig.from_dict(load_config(args.config).get("sim"))
-        export_tasks(args.dataset, args.out, config, args.n_real)
+    def project_config(path):
+        if not path:
+            return SimConfig()
+        from ..config import load_config
+
+        return SimConfig.from_dict(load_config(path).get("sim"))
+
+    if args.cmd == "export":
+        export_tasks(args.dataset, args.out, project_config(args.config), args.n_real)
+    elif args.cmd == "export-gt":
+        refs = dict(item.split("=", 1) for item in args.reference)
+        export_ground_truth(args.dataset, args.out, project_config(args.config), refs, args.split)
+    elif args.cmd == "replay":
+        run_replay(args.tasks, args.out, args.settings, args.worlds, not args.no_cuda_graph)
     else:
         run_bench(
             args.tasks, args.out, args.worlds, args.n_single, args.budget_s, args.profile_worlds, args.scenes,
             args.cuda_graph, args.eager_worlds, args.settings,
         )
+        if args.kernel_profile_worlds:
+            arrays = np.load(args.tasks)
+            tasks, _ = tasks_from_arrays(arrays)
+            first = tasks[args.scenes[0]] if args.scenes else next(iter(tasks.values()))
+            name, overrides = parse_setting(args.settings[0])
+            rows = profile_kernels(first, config_of(arrays).with_(**overrides), args.kernel_profile_worlds)
+            Path(args.out, "gpu_kernels.json").write_text(json.dumps(rows, indent=1))
+            for r in rows[:20]:
+                print(f"{r['ms']:10.1f} ms {r['share']:6.3f} {r['launches']:7d}  {r['kernel']}", flush=True)
 
 
 if __name__ == "__main__":

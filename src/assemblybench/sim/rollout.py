@@ -69,6 +69,16 @@ batch's contacts, which on contact-heavy steps amplifies into different
 outcomes (fixed by its deterministic reduction, ``deterministic_contacts``), and
 contacts dropped beyond the buffer's capacity (the peak count is tracked and a
 batch that overflowed runs again with room for it).
+
+Newton's limit on triangle pairs: with deterministic reduction one collision
+pipeline holds at most ``TRIANGLE_PAIR_LIMIT`` (2**20 - 1) triangle pairs /
+reduction candidates (reducer indices are packed into 20 bits); beyond that
+Newton clips the buffer and mesh contacts may be dropped. ``rollout_batch``
+therefore cuts a batch into models whose Newton estimate (128 per mesh pair,
+``world_triangle_pairs``) stays at or under the limit (``plan_chunks``), runs
+the models of one batch side by side (``plan_waves``; on CUDA each on its own
+stream), and tracks each pipeline's reducer use after every collision pass: a
+model whose reducer dropped candidates runs again as two halves.
 """
 
 from __future__ import annotations
@@ -238,13 +248,78 @@ def rollout(task: RolloutTask, config: SimConfig) -> RolloutResult:
     return rollout_batch([task], config)[0]
 
 
+# Newton 1.8's deterministic contact reduction packs reducer buffer indices into 20 bits
+# (``geometry.contact_reduction_global.CONTACT_ID_BITS``): a pipeline may hold at most this many
+# triangle pairs / reduction candidates. Above it Newton clips its buffer and mesh contacts may be dropped.
+TRIANGLE_PAIR_LIMIT = (1 << 20) - 1
+# Newton 1.8's budget of triangle pairs per mesh shape pair and its neighbour cap per shape
+# (``sim.collide._TRIANGLE_PAIRS_PER_MESH_PAIR``, ``_TRIANGLE_PAIR_NEIGHBORS_PER_SHAPE``)
+TRIANGLE_PAIRS_PER_MESH_PAIR = 128
+TRIANGLE_PAIR_NEIGHBORS_PER_SHAPE = 6
+
+
+def world_triangle_pairs(n_fixed: int) -> int:
+    """Newton's triangle-pair estimate for one world of a step with `n_fixed` fixed parts.
+
+    The routed mesh pairs are the moving part against each fixed part (pairs of two static
+    shapes never reach the narrow phase), capped at 6 neighbours per participating shape over
+    two, and each pair is budgeted 128 triangle pairs; a batch's estimate is the sum over its
+    worlds (``newton._src.sim.collide._estimate_triangle_pair_details``)."""
+    if n_fixed <= 0:
+        return 0
+    participants = n_fixed + 1
+    pairs = min(n_fixed, (participants * TRIANGLE_PAIR_NEIGHBORS_PER_SHAPE + 1) // 2)
+    return TRIANGLE_PAIRS_PER_MESH_PAIR * pairs
+
+
+def plan_chunks(costs, batch_size: int, limit: int = TRIANGLE_PAIR_LIMIT) -> list[list[int]]:
+    """Split positions 0..len(costs)-1, in order, into chunks of at most `batch_size` worlds whose
+    summed cost stays at or below `limit`; a single world above the limit gets a chunk of its own
+    (no split can help it; its overflow is then caught at run time)."""
+    if batch_size < 1:
+        raise ValueError(f"sim.batch_size = {batch_size}; expected at least 1")
+    chunks: list[list[int]] = []
+    current: list[int] = []
+    total = 0
+    for i, c in enumerate(costs):
+        c = int(c)
+        if current and (len(current) >= batch_size or total + c > limit):
+            chunks.append(current)
+            current, total = [], 0
+        current.append(i)
+        total += c
+    if current:
+        chunks.append(current)
+    return chunks
+
+
+def plan_waves(chunks: list[list[int]], batch_size: int) -> list[list[list[int]]]:
+    """Consecutive chunks grouped into waves of at most `batch_size` worlds in all: a wave's
+    models run side by side (on CUDA, each on its own stream), so a batch that the triangle-pair
+    limit splits still keeps `batch_size` worlds in flight."""
+    waves: list[list[list[int]]] = []
+    current: list[list[int]] = []
+    total = 0
+    for chunk in chunks:
+        if current and total + len(chunk) > batch_size:
+            waves.append(current)
+            current, total = [], 0
+        current.append(chunk)
+        total += len(chunk)
+    if current:
+        waves.append(current)
+    return waves
+
+
 def rollout_batch(
     tasks: list[RolloutTask], config: SimConfig, progress=None, cuda_graph: bool = False
 ) -> list[RolloutResult]:
     """Many independent rollouts; tasks with the same substep count share one Newton model
-    (one world each, at most ``config.batch_size`` per model). Results are in task order.
+    (one world each, at most ``config.batch_size`` per model, and with deterministic contacts at
+    most ``TRIANGLE_PAIR_LIMIT`` triangle pairs by Newton's estimate per model, see
+    ``plan_chunks``). Results are in task order.
 
-    `progress`: optional callable(n_done) called after each model's rollouts finish.
+    `progress`: optional callable(n_done) called after each wave of models finishes.
     `cuda_graph`: on CUDA, replay each interval's kernels as a captured CUDA graph (no effect on CPU;
     off by default until GPU results with graphs have been compared with those without, see gpu_bench).
     """
@@ -256,14 +331,19 @@ def rollout_batch(
             results[i] = _failed(tasks[i], p["error"])
             continue
         groups.setdefault((p["substeps"], p["T"]), []).append(i)
+    limit = TRIANGLE_PAIR_LIMIT if config.deterministic_contacts else None
     for (n_sub, T), members in sorted(groups.items()):
-        for start in range(0, len(members), config.batch_size):
-            chunk = members[start : start + config.batch_size]
-            for i, res in zip(chunk, _run_worlds([prepared[i] for i in chunk], n_sub, T, config, cuda_graph)):
-                res.key = tasks[i].key
-                results[i] = res
+        costs = [world_triangle_pairs(len(tasks[i].fixed_meshes)) for i in members]
+        chunks = plan_chunks(costs, config.batch_size, limit if limit is not None else float("inf"))
+        for wave in plan_waves(chunks, config.batch_size):
+            wave_members = [[members[j] for j in chunk] for chunk in wave]
+            outs = _run_wave([[prepared[i] for i in chunk] for chunk in wave_members], n_sub, T, config, cuda_graph)
+            for chunk, out in zip(wave_members, outs):
+                for i, res in zip(chunk, out):
+                    res.key = tasks[i].key
+                    results[i] = res
             if progress is not None:
-                progress(len(chunk))
+                progress(sum(len(c) for c in wave_members))
     return results  # type: ignore[return-value]
 
 
@@ -365,153 +445,243 @@ def make_inertia_isotropic(model, bodies: list[int]) -> None:
     model.body_inv_inertia.assign(inv)
 
 
-def _run_worlds(
-    prepared: list[dict], n_sub: int, T: int, config: SimConfig, cuda_graph: bool = False,
-    contact_capacity: int | None = None,
-) -> list[RolloutResult]:
-    """One Newton model with a world per prepared task; the whole rollout stays on the device.
+class _Worlds:
+    """One Newton model with a world per prepared task, its solver and collision pipeline, and the
+    device arrays of its bookkeeping; `launch_interval` runs one interval (a graph replay on CUDA
+    when `cuda_graph`), `finish` reads the results back. The whole rollout stays on the device."""
 
-    If the contact buffer overflowed (Newton drops contacts beyond its capacity, so a world's
-    result would depend on its batch), the batch runs again with room for the peak count."""
-    import newton
-    import warp as wp
+    def __init__(self, prepared: list[dict], n_sub: int, T: int, config: SimConfig, cuda_graph: bool = False,
+                 contact_capacity: int | None = None):
+        import newton
+        import warp as wp
 
-    from . import world_kernels as wk
+        from . import world_kernels as wk
 
-    device = resolve_device(config.device)
-    model, bodies, hausdorff = _build_model(prepared, config, device)
-    solver = make_solver(model, config)
-    if contact_capacity is None and config.contacts_per_world > 0:
-        contact_capacity = config.contacts_per_world * len(prepared)
-    pipeline = newton.CollisionPipeline(
-        model, rigid_contact_max=contact_capacity, deterministic=config.deterministic_contacts
-    )
-    contacts = pipeline.contacts()
-    state0, state1 = model.state(), model.state()
-    n_worlds = len(prepared)
-    com_local = model.body_com.numpy()[bodies].astype(float)
-    commanded = np.zeros((max(T - 1, 1), n_worlds, 6), np.float32)
-    allowed = np.zeros((max(T - 1, 1), n_worlds), np.float32)
-    for w, p in enumerate(prepared):
-        if T > 1:
-            commanded[:, w] = commanded_velocities(p["traj_sim"], config.dt, com_local[w])
-            allowed[:, w] = config.blowup_jump_factor * p["commanded_motion"] + config.blowup_jump_slack * p["part_size"]
-    verts, vert_start, vert_count, seen = [], [], [], {}
-    for p in prepared:
-        key = (id(p["task"].moving_mesh), p["factor"])
-        if key not in seen:
-            seen[key] = (sum(len(v) for v in verts), len(p["verts_sim"]))
-            verts.append(p["verts_sim"])
-        vert_start.append(seen[key][0])
-        vert_count.append(seen[key][1])
+        self.prepared, self.n_sub, self.T, self.config, self.cuda_graph = prepared, n_sub, T, config, cuda_graph
+        device = self.device = resolve_device(config.device)
+        model, bodies, self.hausdorff = _build_model(prepared, config, device)
+        self.model = model
+        solver = make_solver(model, config)
+        if contact_capacity is None and config.contacts_per_world > 0:
+            contact_capacity = config.contacts_per_world * len(prepared)
+        # with deterministic reduction ask for the largest buffer Newton's packing allows; the batch was
+        # sized so that Newton's own estimate stays under it (`plan_chunks`), and `finish` checks the use
+        pipeline = newton.CollisionPipeline(
+            model, rigid_contact_max=contact_capacity, deterministic=config.deterministic_contacts,
+            max_triangle_pairs=TRIANGLE_PAIR_LIMIT if config.deterministic_contacts else None,
+        )
+        self.pipeline = pipeline
+        contacts = self.contacts = pipeline.contacts()
+        state0, state1 = model.state(), model.state()
+        self.state0, self.state1 = state0, state1
+        n_worlds = self.n_worlds = len(prepared)
+        com_local = model.body_com.numpy()[bodies].astype(float)
+        commanded = np.zeros((max(T - 1, 1), n_worlds, 6), np.float32)
+        allowed = np.zeros((max(T - 1, 1), n_worlds), np.float32)
+        for w, p in enumerate(prepared):
+            if T > 1:
+                commanded[:, w] = commanded_velocities(p["traj_sim"], config.dt, com_local[w])
+                allowed[:, w] = config.blowup_jump_factor * p["commanded_motion"] + config.blowup_jump_slack * p["part_size"]
+        verts, vert_start, vert_count, seen = [], [], [], {}
+        for p in prepared:
+            key = (id(p["task"].moving_mesh), p["factor"])
+            if key not in seen:
+                seen[key] = (sum(len(v) for v in verts), len(p["verts_sim"]))
+                verts.append(p["verts_sim"])
+            vert_start.append(seen[key][0])
+            vert_count.append(seen[key][1])
 
-    def dev(array, dtype):
-        return wp.array(np.ascontiguousarray(array), dtype=dtype, device=device)
+        def dev(array, dtype):
+            return wp.array(np.ascontiguousarray(array), dtype=dtype, device=device)
 
-    history_np = np.zeros((T, n_worlds, 7), np.float32)
-    history_np[0] = state0.body_q.numpy()[bodies]
-    arrays = {
-        "step": wp.zeros(1, dtype=wp.int32, device=device),
-        "commanded": dev(commanded, wp.float32),
-        "bodies": dev(bodies.astype(np.int32), wp.int32),
-        "alive": dev(np.ones(n_worlds, np.int32), wp.int32),
-        "flags": wp.zeros(model.body_count, dtype=wp.int32, device=device),
-        "peak": wp.zeros(1, dtype=wp.int32, device=device),
-        "verts": dev(np.concatenate(verts).astype(np.float32), wp.vec3),
-        "vert_start": dev(np.array(vert_start, np.int32), wp.int32),
-        "vert_count": dev(np.array(vert_count, np.int32), wp.int32),
-        "centre": dev(np.stack([p["scene_centre"] for p in prepared]).astype(np.float32), wp.vec3),
-        "far_limit": dev(np.array([config.blowup_far_factor * p["scene_size"] for p in prepared], np.float32), wp.float32),
-        "allowed": dev(allowed, wp.float32),
-        "history": dev(history_np, wp.transform),
-        "contact": wp.zeros((T, n_worlds), dtype=wp.int32, device=device),
-        "fail_code": wp.zeros(n_worlds, dtype=wp.int32, device=device),
-        "fail_step": wp.zeros(n_worlds, dtype=wp.int32, device=device),
-        "fail_moved": wp.zeros(n_worlds, dtype=wp.float32, device=device),
-    }
-    a = arrays
-    kern = wk.kernels()
-    h = config.dt / n_sub
-    tol = float(config.contact_tolerance)
+        history_np = np.zeros((T, n_worlds, 7), np.float32)
+        history_np[0] = state0.body_q.numpy()[bodies]
+        self.arrays = a = {
+            "step": wp.zeros(1, dtype=wp.int32, device=device),
+            "commanded": dev(commanded, wp.float32),
+            "bodies": dev(bodies.astype(np.int32), wp.int32),
+            "alive": dev(np.ones(n_worlds, np.int32), wp.int32),
+            "flags": wp.zeros(model.body_count, dtype=wp.int32, device=device),
+            "peak": wp.zeros(1, dtype=wp.int32, device=device),
+            "reducer_peak": wp.zeros(4, dtype=wp.int32, device=device),
+            "verts": dev(np.concatenate(verts).astype(np.float32), wp.vec3),
+            "vert_start": dev(np.array(vert_start, np.int32), wp.int32),
+            "vert_count": dev(np.array(vert_count, np.int32), wp.int32),
+            "centre": dev(np.stack([p["scene_centre"] for p in prepared]).astype(np.float32), wp.vec3),
+            "far_limit": dev(np.array([config.blowup_far_factor * p["scene_size"] for p in prepared], np.float32), wp.float32),
+            "allowed": dev(allowed, wp.float32),
+            "history": dev(history_np, wp.transform),
+            "contact": wp.zeros((T, n_worlds), dtype=wp.int32, device=device),
+            "fail_code": wp.zeros(n_worlds, dtype=wp.int32, device=device),
+            "fail_step": wp.zeros(n_worlds, dtype=wp.int32, device=device),
+            "fail_moved": wp.zeros(n_worlds, dtype=wp.float32, device=device),
+        }
+        # the narrow phase's counters of one collision pass (zero arrays where the pipeline has none)
+        narrow = getattr(pipeline, "narrow_phase", None)
+        reducer = getattr(narrow, "global_contact_reducer", None)
+        zero = wp.zeros(1, dtype=wp.int32, device=device)
+        self.reducer_capacity = int(reducer.capacity) if reducer is not None else 0
+        tri = getattr(narrow, "triangle_pairs", None)
+        self.triangle_pair_capacity = int(tri.shape[0]) if tri is not None else 0
+        reducer_inputs = [
+            reducer.contact_count if reducer is not None else zero,
+            reducer.buffer_overflows if reducer is not None else zero,
+            reducer.ht_insert_failures if reducer is not None else zero,
+            getattr(narrow, "triangle_pairs_count", None) if getattr(narrow, "triangle_pairs_count", None) is not None else zero,
+            a["reducer_peak"],
+        ]
+        kern = wk.kernels()
+        h = config.dt / n_sub
+        tol = float(config.contact_tolerance)
 
-    def interval():
-        """Interval `step`: velocities, `n_sub` substeps, record; the states end where they began
-        when `n_sub` is even (what lets CUDA replay the interval as a graph)."""
-        s0, s1 = state0, state1
-        wp.launch(kern["set_velocities"], dim=n_worlds, inputs=[a["step"], a["commanded"], a["bodies"], a["alive"], s0.body_qd], device=device)
-        for s in range(n_sub):
-            s0.clear_forces()
-            if s % config.collide_every == 0:
-                pipeline.collide(s0, contacts)
-            solver.step(s0, s1, None, contacts, h)
-            s0, s1 = s1, s0
+        def interval():
+            """Interval `step`: velocities, `n_sub` substeps, record; the states end where they began
+            when `n_sub` is even (what lets CUDA replay the interval as a graph)."""
+            s0, s1 = self.state0, self.state1
+            wp.launch(kern["set_velocities"], dim=n_worlds, inputs=[a["step"], a["commanded"], a["bodies"], a["alive"], s0.body_qd], device=device)
+            for s in range(n_sub):
+                s0.clear_forces()
+                if s % config.collide_every == 0:
+                    pipeline.collide(s0, contacts)
+                    wp.launch(kern["track_reducer"], dim=1, inputs=reducer_inputs, device=device)
+                solver.step(s0, s1, None, contacts, h)
+                s0, s1 = s1, s0
+                wp.launch(
+                    kern["mark_contacts"],
+                    dim=contacts.rigid_contact_max,
+                    inputs=[
+                        contacts.rigid_contact_count, contacts.rigid_contact_shape0, contacts.rigid_contact_shape1,
+                        contacts.rigid_contact_point0, contacts.rigid_contact_point1, contacts.rigid_contact_normal,
+                        contacts.rigid_contact_margin0, contacts.rigid_contact_margin1, model.shape_body, s0.body_q,
+                        tol, a["flags"], a["peak"],
+                    ],
+                    device=device,
+                )
             wp.launch(
-                kern["mark_contacts"],
-                dim=contacts.rigid_contact_max,
+                kern["record_interval"],
+                dim=n_worlds,
                 inputs=[
-                    contacts.rigid_contact_count, contacts.rigid_contact_shape0, contacts.rigid_contact_shape1,
-                    contacts.rigid_contact_point0, contacts.rigid_contact_point1, contacts.rigid_contact_normal,
-                    contacts.rigid_contact_margin0, contacts.rigid_contact_margin1, model.shape_body, s0.body_q,
-                    tol, a["flags"], a["peak"],
+                    a["step"], a["bodies"], s0.body_q, s0.body_qd, a["flags"], a["verts"], a["vert_start"], a["vert_count"],
+                    a["centre"], a["far_limit"], a["allowed"], a["history"], a["contact"], a["alive"], a["fail_code"],
+                    a["fail_step"], a["fail_moved"],
                 ],
                 device=device,
             )
-        wp.launch(
-            kern["record_interval"],
-            dim=n_worlds,
-            inputs=[
-                a["step"], a["bodies"], s0.body_q, s0.body_qd, a["flags"], a["verts"], a["vert_start"], a["vert_count"],
-                a["centre"], a["far_limit"], a["allowed"], a["history"], a["contact"], a["alive"], a["fail_code"],
-                a["fail_step"], a["fail_moved"],
-            ],
-            device=device,
-        )
-        wp.launch(kern["advance"], dim=1, inputs=[a["step"]], device=device)
-        return s0, s1
+            wp.launch(kern["advance"], dim=1, inputs=[a["step"]], device=device)
+            self.state0, self.state1 = s0, s1
 
-    # an odd substep count leaves the states swapped: such rollouts run eagerly and swap on the host
-    use_graph = cuda_graph and wp.get_device(device).is_cuda and n_sub % 2 == 0
-    graph, graph_error = None, None
-    if use_graph and T > 1:
-        try:
-            with wp.ScopedCapture(device=device) as capture:
-                interval()
-            graph = capture.graph
-        except Exception as exc:  # noqa: BLE001 -- a step that cannot be captured runs eagerly
-            graph_error = f"{type(exc).__name__}: {exc}"
-    for _ in range(T - 1):
-        if graph is not None:
-            wp.capture_launch(graph)  # nothing ran during the capture: this is interval k
+        self._interval = interval
+        # an odd substep count leaves the states swapped: such rollouts run eagerly and swap on the host
+        is_cuda = wp.get_device(device).is_cuda
+        use_graph = cuda_graph and is_cuda and n_sub % 2 == 0
+        self.graph, self.graph_error = None, None
+        if use_graph and T > 1:
+            try:
+                with wp.ScopedCapture(device=device) as capture:
+                    interval()
+                self.graph = capture.graph
+            except Exception as exc:  # noqa: BLE001 -- a step that cannot be captured runs eagerly
+                self.graph_error = f"{type(exc).__name__}: {exc}"
+            self.state0, self.state1 = state0, state1  # nothing ran during the capture
+        self.stream = None
+
+    def launch_interval(self) -> None:
+        import warp as wp
+
+        if self.graph is not None:
+            wp.capture_launch(self.graph, stream=self.stream)
+        elif self.stream is not None:
+            with wp.ScopedStream(self.stream, sync_enter=False, sync_exit=False):
+                self._interval()
         else:
-            state0, state1 = interval()
+            self._interval()
 
-    peak = int(a["peak"].numpy()[0])
-    if peak > contacts.rigid_contact_max:
-        return _run_worlds(prepared, n_sub, T, config, cuda_graph, contact_capacity=int(1.25 * peak) + 64)
-    history = _body_q_to_pose(a["history"].numpy().reshape(T, n_worlds, 7))
-    contact = a["contact"].numpy().astype(bool)
-    alive = a["alive"].numpy().astype(bool)
-    codes, steps, moved = a["fail_code"].numpy(), a["fail_step"].numpy(), a["fail_moved"].numpy()
-    info = {"cuda_graph": graph is not None, "contact_capacity": int(contacts.rigid_contact_max), "peak_contacts": peak}
-    if graph_error:
-        info["cuda_graph_error"] = graph_error
-    results = []
-    for w, p in enumerate(prepared):
-        ex = history[:, w].astype(float)
-        ex[0] = p["traj_sim"][0]
-        ex[:, 4:] /= p["factor"]
-        ex[:, :4] = quat_normalize(ex[:, :4])
-        k = int(steps[w])
-        reason = None if alive[w] else wk.blowup_message(int(codes[w]), k, float(moved[w]), float(p["commanded_motion"][k]))
-        results.append(
-            RolloutResult(
-                executed=ex,
-                contact=contact[:, w],
-                blown_up=not alive[w],
-                reason=reason,
-                substeps=n_sub,
-                collision_hausdorff=hausdorff[w],
-                info=dict(info),
+    def finish(self, check: bool = True):
+        """The results, or (with `check`) ("contacts", capacity) / ("reducer", peaks) when a buffer
+        overflowed."""
+        from . import world_kernels as wk
+
+        a, T, n_worlds, prepared = self.arrays, self.T, self.n_worlds, self.prepared
+        peak = int(a["peak"].numpy()[0])
+        if check and peak > self.contacts.rigid_contact_max:
+            return ("contacts", int(1.25 * peak) + 64)
+        used, overflows, ht_failures, tri_pairs = (int(x) for x in a["reducer_peak"].numpy())
+        reducer = {"reducer_peak": used, "reducer_capacity": self.reducer_capacity, "reducer_overflows": overflows,
+                   "hashtable_failures": ht_failures, "triangle_pairs_peak": tri_pairs,
+                   "triangle_pair_capacity": self.triangle_pair_capacity}
+        dropped = overflows > 0 or ht_failures > 0 or (self.triangle_pair_capacity and tri_pairs > self.triangle_pair_capacity)
+        if check and dropped:
+            return ("reducer", reducer)
+        history = _body_q_to_pose(a["history"].numpy().reshape(T, n_worlds, 7))
+        contact = a["contact"].numpy().astype(bool)
+        alive = a["alive"].numpy().astype(bool)
+        codes, steps, moved = a["fail_code"].numpy(), a["fail_step"].numpy(), a["fail_moved"].numpy()
+        info = {"cuda_graph": self.graph is not None, "contact_capacity": int(self.contacts.rigid_contact_max),
+                "peak_contacts": peak, "worlds_in_model": n_worlds, **reducer}
+        if self.graph_error:
+            info["cuda_graph_error"] = self.graph_error
+        results = []
+        for w, p in enumerate(prepared):
+            ex = history[:, w].astype(float)
+            ex[0] = p["traj_sim"][0]
+            ex[:, 4:] /= p["factor"]
+            ex[:, :4] = quat_normalize(ex[:, :4])
+            k = int(steps[w])
+            reason = None if alive[w] else wk.blowup_message(int(codes[w]), k, float(moved[w]), float(p["commanded_motion"][k]))
+            results.append(
+                RolloutResult(
+                    executed=ex,
+                    contact=contact[:, w],
+                    blown_up=not alive[w],
+                    reason=reason,
+                    substeps=self.n_sub,
+                    collision_hausdorff=self.hausdorff[w],
+                    info=dict(info),
+                )
             )
-        )
-    return results
+        return results
+
+
+def _run_wave(
+    chunks: list[list[dict]], n_sub: int, T: int, config: SimConfig, cuda_graph: bool = False,
+    contact_capacity: int | None = None,
+) -> list[list[RolloutResult]]:
+    """Each chunk of prepared tasks in a model of its own, the models side by side: every interval
+    is launched for each model in turn, on CUDA each on its own stream, so the models' kernels can
+    overlap on the device. A model whose contact buffer overflowed runs again with room for its
+    peak count; one whose triangle-pair / reduction buffer overflowed (contacts dropped, so a
+    world's result would depend on its batch) runs again as two halves, down to single worlds
+    (which then carry ``info['contacts_dropped']``)."""
+    import warp as wp
+
+    runs = [_Worlds(chunk, n_sub, T, config, cuda_graph, contact_capacity) for chunk in chunks]
+    device = resolve_device(config.device)
+    if len(runs) > 1 and wp.get_device(device).is_cuda:
+        wp.synchronize_device(device)  # the models' set-up (on the current stream) before their streams start
+        for run in runs:
+            run.stream = wp.Stream(device)
+    for _ in range(T - 1):
+        for run in runs:
+            run.launch_interval()
+    if len(runs) > 1:
+        wp.synchronize_device(device)
+    outs: list[list[RolloutResult]] = []
+    for run, chunk in zip(runs, chunks):
+        res = run.finish()
+        if isinstance(res, tuple) and res[0] == "contacts":
+            outs.append(_run_wave([chunk], n_sub, T, config, cuda_graph, contact_capacity=res[1])[0])
+        elif isinstance(res, tuple) and res[0] == "reducer":
+            if len(chunk) > 1:
+                half = len(chunk) // 2
+                parts = _run_wave([chunk[:half], chunk[half:]], n_sub, T, config, cuda_graph, contact_capacity)
+                outs.append(parts[0] + parts[1])
+            else:
+                # nothing left to split: keep the world's results, flagged
+                results = run.finish(check=False)
+                for r in results:
+                    r.info["contacts_dropped"] = True
+                outs.append(results)
+        else:
+            outs.append(res)
+    return outs
+

@@ -98,6 +98,21 @@ def _build() -> dict:
             if bb >= 0:
                 flags[bb] = 1
 
+    @wp.kernel
+    def track_reducer(
+        reducer_count: wp.array(dtype=wp.int32),
+        reducer_overflows: wp.array(dtype=wp.int32),
+        hashtable_failures: wp.array(dtype=wp.int32),
+        triangle_pairs: wp.array(dtype=wp.int32),
+        peak: wp.array(dtype=wp.int32),
+    ):
+        """After a collision pass: the largest reduction-buffer use, dropped candidates, failed
+        hash-table inserts and triangle-pair count seen so far (Newton zeroes them every pass)."""
+        wp.atomic_max(peak, 0, reducer_count[0])
+        wp.atomic_max(peak, 1, reducer_overflows[0])
+        wp.atomic_max(peak, 2, hashtable_failures[0])
+        wp.atomic_max(peak, 3, triangle_pairs[0])
+
     @wp.func
     def parked(x: wp.transform):
         """`x` moved far out of any scene (scenes span about 10 simulation units)."""
@@ -173,6 +188,7 @@ def _build() -> dict:
     return {
         "set_velocities": set_velocities,
         "mark_contacts": mark_contacts,
+        "track_reducer": track_reducer,
         "record_interval": record_interval,
         "advance": advance,
     }
