@@ -36,7 +36,7 @@ from ..config import load_config
 from ..models.batches import PaddedSplit
 from ..models.config import ModelConfig, TrainConfig, Variant
 from ..models.trajectory import TrajectoryModel
-from ..training import distributed
+from ..training import distributed, speed
 from ..training.loop import optimiser_step, seed_everything, trajectory_step
 
 # the paper's config, shipped with the package (a copy of config/paper.yaml, which a test keeps equal)
@@ -73,10 +73,14 @@ def make_batch(items: list[Item], shape: dict, device) -> dict[str, torch.Tensor
 
 def measure(cfg: dict, *, batch: int = 64, accumulation: int = 1, max_parts: int = 20, points: int = 0, tokens: int = 49,
             channels: int = 1280, text: int = 384, times: int = 12, steps: int = 10, warmup: int = 2, tf32: bool = False,
-            inference: int = 0, device: str = "auto") -> dict:
+            inference: int = 0, device: str = "auto", precision: str = "", fused: bool = False,
+            compile: bool = False) -> dict:
     """The figures of one run (see the module's docstring) for config `cfg` (its model and train sections)."""
     model_cfg = ModelConfig.from_dict(cfg.get("model"))
     train_section = {k: v for k, v in (cfg.get("train") or {}).items() if k != "distributed"}
+    train_section.update({"precision": precision} if precision else {})
+    train_section.update({"fused_optimizer": True} if fused else {})
+    train_section.update({"compile": True} if compile else {})
     train_cfg = TrainConfig.from_dict(train_section)
     device = torch.device(device if device != "auto" else ("cuda" if torch.cuda.is_available() else "cpu"))
     shape = dict(P=points or train_cfg.n_points, T=times, K=tokens, C=channels, E=text)
@@ -92,9 +96,11 @@ def measure(cfg: dict, *, batch: int = 64, accumulation: int = 1, max_parts: int
             distributed.convert_batch_norm(model)
         net = DistributedDataParallel(model, device_ids=[device] if device.type == "cuda" else None,
                                       broadcast_buffers=False) if ctx.active else model
-        optimiser = torch.optim.AdamW(model.parameters(), lr=train_cfg.lr, weight_decay=train_cfg.weight_decay)
+        net = speed.compiled(net, train_cfg)
+        optimiser = speed.make_optimizer(model, train_cfg)
         variant = Variant("bench")
-        step = lambda m, b: trajectory_step(m, b, variant, loss_points)  # noqa: E731
+        forward = lambda: speed.autocast(train_cfg, device)  # noqa: E731
+        step = lambda m, b: trajectory_step(m, b, variant, loss_points, forward)  # noqa: E731
         rng = np.random.default_rng(0)
         batches = [[Item(int(n), s * 1000 + i) for i, n in enumerate(rng.integers(2, max_parts + 1, batch))]
                    for s in range(warmup + steps)]
@@ -122,6 +128,7 @@ def measure(cfg: dict, *, batch: int = 64, accumulation: int = 1, max_parts: int
         result = {
             "device": torch.cuda.get_device_name(device) if device.type == "cuda" else f"cpu x{torch.get_num_threads()}",
             "processes": ctx.world_size, "batch": batch, "accumulation": accumulation, "tf32": tf32,
+            "precision": train_cfg.precision, "fused_optimizer": train_cfg.fused_optimizer, "compile": train_cfg.compile,
             "dim": model_cfg.dim, "points": shape["P"], "max_parts": max_parts,
             "mean_parts": float(np.mean([i.n_parts for c in batches[warmup :] for i in c])),
             "parameters": sum(p.numel() for p in model.parameters()), "steps": steps,
@@ -177,6 +184,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tf32", action="store_true", help="allow TF32 matmuls (the default training keeps fp32)")
     p.add_argument("--inference", type=int, default=0, help="also time this many one-assembly forward passes")
     p.add_argument("--device", default="auto")
+    p.add_argument("--precision", default="", choices=["", "fp32", "bf16"], help="override train.precision")
+    p.add_argument("--fused", action="store_true", help="AdamW's fused kernel (train.fused_optimizer)")
+    p.add_argument("--compile", action="store_true", help="torch.compile the model (train.compile)")
     return p
 
 

@@ -355,6 +355,11 @@ properties:
       qualitative_max_steps: {type: integer, minimum: 1, default: 6, description: "Steps shown per assembly in the qualitative figure."}
       manual_links: {type: integer, minimum: 0, default: 5, description: "Manual pages linked from the report page."}
       split: {type: string, default: test, description: "Split the qualitative assemblies are drawn from."}
+      viewer_variant: {type: string, default: assemblydyno, description: "Variant whose predicted and simulated trajectories the 3D viewer pages (report/viewer/) show beside the ground truth; a name not in the variants table gives pages of the ground truth alone."}
+      viewer_setting: {type: string, enum: [standard, gt_order], default: gt_order, description: "Setting of the viewer's predicted and simulated trajectories."}
+      viewer_split: {type: string, default: test, description: "Split whose every assembly gets a viewer page."}
+      viewer_max_faces: {type: integer, minimum: 4, default: 1500, description: "Display meshes of the viewer: a part with more triangles is decimated towards this many (display only), where that keeps the error within viewer_max_error."}
+      viewer_max_error: {type: number, exclusiveMinimum: 0, default: 0.005, description: "Largest display error of a decimated viewer mesh (sampled Hausdorff distance), as a fraction of the assembly's longest side; the pages state the error reached."}
 
   features:
     type: object
@@ -422,6 +427,9 @@ properties:
       steps: {type: integer, minimum: 0, default: 0, description: "If > 0, train each trajectory model for this many optimiser steps (epochs = ceil(steps / batches per epoch)), so a smaller training set gets as many updates; 0: train.epochs."}
       n_train: {type: integer, minimum: 0, default: 0, description: "Train on the first n_train assemblies of a seeded shuffle of the training split (nested subsets: the data-scaling study); 0: all of it."}
       select: {type: string, enum: [val, last], default: val, description: "The weights kept as the model: those of the epoch with the lowest validation loss (val; the last epoch when there is no validation split) or of the last epoch."}
+      precision: {type: string, enum: [fp32, bf16], default: fp32, description: "bf16: the forward pass under bfloat16 autocast (poses and losses stay float32); pays on GPUs, not on CPUs here (slower than fp32)."}
+      fused_optimizer: {type: boolean, default: false, description: "AdamW's fused kernel (one kernel for all parameters; CUDA or CPU)."}
+      compile: {type: boolean, default: false, description: "torch.compile the model (dynamic shapes; the first steps compile)."}
       distributed:
         type: object
         default: {}

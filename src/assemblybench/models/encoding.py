@@ -107,9 +107,14 @@ class InstructionEncoder(nn.Module):
             D = self.mask_token.shape[0]
             fuse_img, fuse_txt = self.fuse.weight[:, :D], self.fuse.weight[:, D:]
             weight, bias, hidden = fuse_img @ self.image_proj.weight, fuse_img @ self.image_proj.bias, fuse_img @ self.mask_token
+        kind = weight.device.type
+        if torch.is_autocast_enabled(kind):  # the projection in autocast's dtype (bfloat16), done by hand below
+            dtype = torch.get_autocast_dtype(kind)
+            weight, bias, hidden = weight.to(dtype), bias.to(dtype), hidden.to(dtype)
         img = hidden.expand(B, N, K, -1).clone()
         shown = visible.flatten().nonzero().squeeze(1)  # project only the shown diagrams
-        img.view(B * N, K, -1)[shown] = _ShownTokens.apply(image.reshape(B * N, K, -1), shown, weight, bias)
+        with torch.autocast(kind, enabled=False):
+            img.view(B * N, K, -1)[shown] = _ShownTokens.apply(image.reshape(B * N, K, -1), shown, weight, bias)
         if self.fuse is None:
             return img
         return img + F.linear(self.text_proj(text.float()), fuse_txt, self.fuse.bias)[:, :, None]

@@ -34,7 +34,7 @@ class PointNet(nn.Module):
         real = points[mask]  # (M, P, 3)
         M = real.shape[0]
         per_point = self.convs(real.reshape(M * P, 3)).reshape(M, P, -1)
-        feats = per_point.max(dim=1).values  # max: cheaper backward than amax
-        out = points.new_zeros(B, N, self.head.out_features)
-        out[mask] = self.head(feats)
+        feats = self.head(per_point.max(dim=1).values)  # max: cheaper backward than amax
+        out = feats.new_zeros(B, N, feats.shape[-1])  # feats' dtype: bfloat16 under autocast
+        out[mask] = feats
         return out

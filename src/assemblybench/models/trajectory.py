@@ -34,8 +34,9 @@ class PoseHead(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         h = self.hidden(x)
-        q = F.normalize(self.rotation(h) + self.identity, dim=-1)
-        return torch.cat([q, self.translation(h)], dim=-1)
+        # the normalisation and the output in float32, also under autocast
+        q = F.normalize(self.rotation(h).float() + self.identity, dim=-1)
+        return torch.cat([q, self.translation(h).float()], dim=-1)
 
 
 class TrajectoryModel(nn.Module):
@@ -79,7 +80,8 @@ class TrajectoryModel(nn.Module):
 
         queries = x[mask][:, None] + self.time_pe[None]  # (M, T, D)
         h = self.time(queries, memory, memory_key_padding_mask=memory_pad)
-        out = x.new_zeros(B, N, self.n_times, 7)
+        poses = self.head(h)
+        out = poses.new_zeros(B, N, self.n_times, 7)
         out[..., 0] = 1.0  # identity poses in the padding
-        out[mask] = self.head(h)
+        out[mask] = poses
         return out

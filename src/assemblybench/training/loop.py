@@ -19,7 +19,7 @@ import logging
 import math
 import os
 import random
-from contextlib import nullcontext
+from contextlib import AbstractContextManager, nullcontext
 from pathlib import Path
 from typing import TYPE_CHECKING, Callable
 
@@ -37,7 +37,7 @@ from ..models.config import ModelConfig, TrainConfig, Variant
 from ..models.losses import LossWeights, match_targets, total_loss, trajectory_losses
 from ..models.order import OrderModel
 from ..models.trajectory import TrajectoryModel
-from . import distributed
+from . import distributed, speed
 from .distributed import SINGLE, Context
 
 if TYPE_CHECKING:
@@ -77,18 +77,30 @@ def seed_everything(seed: int, device: torch.device) -> None:
 # ---------------------------------------------------------------- losses per batch
 
 def unwrap(model: torch.nn.Module) -> torch.nn.Module:
-    return model.module if isinstance(model, DistributedDataParallel) else model
+    """The model inside a torch.compile and/or DDP wrapper."""
+    model = getattr(model, "_orig_mod", model)
+    model = model.module if isinstance(model, DistributedDataParallel) else model
+    return getattr(model, "_orig_mod", model)
 
 
-def order_step(model: OrderModel, batch: dict) -> dict[str, torch.Tensor]:
-    return unwrap(model).loss(model(batch), batch)
+ForwardContext = Callable[[], AbstractContextManager]
 
 
-def trajectory_step(model: TrajectoryModel, batch: dict, variant: Variant, loss_points: int) -> dict[str, torch.Tensor]:
+def order_step(model: OrderModel, batch: dict, forward: ForwardContext = nullcontext) -> dict[str, torch.Tensor]:
+    with forward():
+        similarity = model(batch)
+    return unwrap(model).loss(similarity.float(), batch)
+
+
+def trajectory_step(model: TrajectoryModel, batch: dict, variant: Variant, loss_points: int,
+                    forward: ForwardContext = nullcontext) -> dict[str, torch.Tensor]:
+    """The loss terms of one batch; `forward` gives the context of the forward pass
+    (``training.speed.autocast``); the poses come out in float32 and the losses are float32."""
     mask = batch["mask"]
     B, N = mask.shape
     gt_order = torch.arange(N, device=mask.device).repeat(B, 1)
-    pred = model(batch, gt_order)
+    with forward():
+        pred = model(batch, gt_order)
     target = batch["trajectories"][:, :, -pred.shape[2]:]  # T = 1: the final pose only
     pts = batch["points"][:, :, :loss_points]
     target = match_targets(pred, target, pts, batch["groups"], mask)
@@ -262,10 +274,13 @@ def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainCon
     model = build_model(spec).to(device)
     if ctx.active:
         distributed.convert_batch_norm(model)
-    optimiser = torch.optim.AdamW(model.parameters(), lr=train_cfg.lr, weight_decay=train_cfg.weight_decay,
-                                  betas=tuple(train_cfg.betas))
+    optimiser = speed.make_optimizer(model, train_cfg)
     epochs = epochs_of(kind, train_cfg, len(train))
-    step = order_step if kind == "order" else (lambda m, b: trajectory_step(m, b, variant, train_cfg.loss_points))
+    forward = lambda: speed.autocast(train_cfg, device)  # noqa: E731
+    if kind == "order":
+        step = lambda m, b: order_step(m, b, forward)  # noqa: E731
+    else:
+        step = lambda m, b: trajectory_step(m, b, variant, train_cfg.loss_points, forward)  # noqa: E731
     weights = None if kind == "order" else variant.weights
 
     start, rows, best = 0, [], None
@@ -286,6 +301,7 @@ def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainCon
             log.info("%s/%s: %s has another configuration or more epochs; starting afresh", variant.name, kind, last_path)
     net = DistributedDataParallel(model, device_ids=[device] if device.type == "cuda" else None,
                                   broadcast_buffers=False) if ctx.active else model
+    net = speed.compiled(net, train_cfg)
 
     train_split, val_split = padded(train, device), padded(val, device) if val else None
     check_every = math.ceil(epochs / 100)
