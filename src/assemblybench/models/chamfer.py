@@ -3,8 +3,8 @@
 CD(X, Y) = mean_x min_y |x - y|^2 + mean_y min_x |y - x|^2  (squared distances,
 the mean each way, the two summed).
 
-The nearest neighbours are found without autograd from |y|^2 - 2 x.y (one
-batched matmul each way); the distances to them are then recomputed directly,
+The nearest neighbours are found without autograd from |x|^2 + |y|^2 - 2 x.y
+(one batched matmul for both ways); the distances to them are then recomputed directly,
 |x - y_nn(x)|^2, with autograd. Values are the exact squared distances, and the
 gradient is min's (it reaches each point and its nearest neighbour), while the
 backward pass never touches the n x m distance matrix.
@@ -15,23 +15,24 @@ from __future__ import annotations
 import torch
 
 
-def _nearest_index(x: torch.Tensor, y: torch.Tensor, y_mask: torch.Tensor | None) -> torch.Tensor:
-    """(..., n) index of the nearest real y of every x: argmin_j |y_j|^2 - 2 x.y_j (|x|^2 does
-    not change the argmin), one matmul of x with a 1 appended by -2y with |y|^2 appended.
-    Rounding is about 1e-7 |y|^2: near ties may pick the other neighbour, never a far one."""
-    y_norm = y.square().sum(-1, keepdim=True)
-    if y_mask is not None:
-        y_norm = y_norm.masked_fill(~y_mask[..., None], 1e30)  # never the nearest
-    x_aug = torch.cat([x, torch.ones_like(x[..., :1])], -1)
-    y_aug = torch.cat([-2 * y, y_norm], -1)
-    return torch.matmul(x_aug, y_aug.transpose(-1, -2)).min(-1).indices  # faster than argmin on CPU
-
-
 def _nearest(x: torch.Tensor, y: torch.Tensor, x_mask: torch.Tensor | None, y_mask: torch.Tensor | None):
-    """Index of the nearest real y of every x (..., n) and of the nearest real x of every y (..., m)."""
+    """Index of the nearest real y of every x (..., n) and of the nearest real x of every y (..., m).
+
+    One matmul gives the squared distances |x|^2 + |y|^2 - 2 x.y of every pair ([x, |x|^2, 1]
+    times [-2y, 1, |y|^2]); its row minima are the x -> y neighbours, its column minima the
+    y -> x ones. Rounding is about 1e-7 (|x|^2 + |y|^2): near ties may pick the other
+    neighbour, never a far one. A padded point gets a huge norm, so it is nobody's nearest."""
     with torch.no_grad():
         x, y = x.detach(), y.detach()
-        return _nearest_index(x, y, y_mask), _nearest_index(y, x, x_mask)
+        x_norm, y_norm = x.square().sum(-1, keepdim=True), y.square().sum(-1, keepdim=True)
+        if x_mask is not None:
+            x_norm = x_norm.masked_fill(~x_mask[..., None], 1e30)
+        if y_mask is not None:
+            y_norm = y_norm.masked_fill(~y_mask[..., None], 1e30)
+        x_aug = torch.cat([x, x_norm, torch.ones_like(x_norm)], -1)
+        y_aug = torch.cat([-2 * y, torch.ones_like(y_norm), y_norm], -1)
+        distances = torch.matmul(x_aug, y_aug.transpose(-1, -2))  # (..., n, m)
+        return distances.min(-1).indices, distances.min(-2).indices  # min: faster than argmin on CPU
 
 
 def _gather_points(points: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
