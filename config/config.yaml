@@ -33,6 +33,7 @@ metrics:
   ci_level: 0.95
   bootstrap_resamples: 1000
   text_effect_bins: 10
+  train_split_assemblies: 60   # the fit-vs-generalisation table scores a seeded 60 of the training split (all: 0)
 
 manuals:
   sizes: [224, 512]

@@ -16,6 +16,9 @@ bench:
 manuals:
   sizes: [224]
 
+metrics:
+  train_split_assemblies: 3   # the fit table's training side: a seeded 3 of the training split
+
 train:
   epochs: 1
   order_epochs: 1

@@ -88,3 +88,13 @@ def test_every_caller_picks_the_same_subset(dataset):
     every = SimConfig(split="test")
     assert subset_predictions(preds, dataset, every, seed=3) is preds and simulated_subset(dataset, every, 3) is None
     assert sorted(gt_predictions(dataset, "test").assembly_id.unique()) == dataset.ids("test")
+
+
+def test_evaluated_subset_is_the_predicted_one(dataset):
+    """metrics.max_assemblies (the fit table's share of the training split): the evaluate stage
+    scores the same seeded subset that the predict stage predicts (``load_samples`` takes
+    ``subset_ids`` too), nested in larger ones; 0 keeps the whole split."""
+    chosen = [g.assembly_id for g in ground_truth(dataset, "test", 4, seed=3)]
+    assert chosen == subset_ids(dataset.ids("test"), 4, seed=3) and len(chosen) == 4
+    assert set(chosen) <= {g.assembly_id for g in ground_truth(dataset, "test", 6, seed=3)}
+    assert [g.assembly_id for g in ground_truth(dataset, "test", 0, seed=3)] == dataset.ids("test")

@@ -9,9 +9,13 @@ wildcard_constraints:
     n_train=r"\d+",
 
 
+TRAIN_SPLIT_ASSEMBLIES = config["metrics"]["train_split_assemblies"]
+
+
 def train_split_config():
-    """The metrics section with the training split evaluated instead of the test split."""
-    return json.dumps({"seed": config["seed"], "metrics": {**config["metrics"], "split": "train"}}, sort_keys=True)
+    """The metrics section with (a seeded subset of) the training split evaluated instead of the test split."""
+    metrics = {**config["metrics"], "split": "train", "max_assemblies": TRAIN_SPLIT_ASSEMBLIES}
+    return json.dumps({"seed": config["seed"], "metrics": metrics}, sort_keys=True)
 
 
 rule predict_train_split:
@@ -33,11 +37,12 @@ rule predict_train_split:
         variants=VARIANTS_FILE,
         features=f"{RESULTS}/features",
         dataset=DATASET,
+        n_assemblies=TRAIN_SPLIT_ASSEMBLIES,
     threads: 1
     shell:
         "assemblybench predict --variant {wildcards.variant:q} {params.models:q} --features {params.features:q} "
         "--dataset {params.dataset:q} --variants {params.variants:q} --split train --config {params.config:q} "
-        "--out {output:q} --threads {threads} --log {log:q}"
+        "--max-assemblies {params.n_assemblies} --out {output:q} --threads {threads} --log {log:q}"
 
 
 rule evaluate_train_split:

@@ -118,6 +118,16 @@ properties:
         type: [string, "null"]
         default: test
         description: Split whose assemblies are evaluated; null evaluates every assembly.
+      max_assemblies:
+        type: integer
+        minimum: 0
+        default: 0
+        description: "If > 0, only a seeded subset of this many assemblies of the split is predicted and evaluated (the same subset in both stages); 0: all of them."
+      train_split_assemblies:
+        type: integer
+        minimum: 0
+        default: 0
+        description: "Assemblies of the training split in the fit-versus-generalisation table (a seeded subset, the max_assemblies of its predict and evaluate jobs); 0: the whole split."
       pa_threshold:
         type: number
         exclusiveMinimum: 0

@@ -18,3 +18,5 @@ class MetricsConfig:
     ci_level: float = 0.95
     bootstrap_resamples: int = 1000
     text_effect_bins: int = 10
+    max_assemblies: int = 0  # > 0: a seeded subset of this many assemblies of `split` is evaluated
+    train_split_assemblies: int = 0  # the fit-vs-generalisation table's share of the training split (0: all)

@@ -34,7 +34,7 @@ from tqdm import tqdm
 
 from ..io import schema
 from ..io.dataset import Dataset
-from ..sim.config import SimConfig, simulated_ids
+from ..sim.config import SimConfig, simulated_ids, subset_ids
 from .breakdown import text_effect
 from .config import MetricsConfig
 from .evaluation import AssemblyResult, GroundTruth, evaluate_assembly, metric_rows
@@ -45,9 +45,16 @@ log = logging.getLogger(__name__)
 # ---------------------------------------------------------------- inputs
 
 
-def ground_truth(dataset: Dataset, split: str | None) -> list[GroundTruth]:
-    """The true arrays of every assembly of `split` (all if None), parts in true step order."""
-    ids = dataset.ids(split)
+def evaluated_ids(dataset: Dataset, split: str | None, max_assemblies: int = 0, seed: int = 0) -> list[str]:
+    """The assemblies of `split` (all if None) that are evaluated: every one, or with
+    `max_assemblies` > 0 a seeded subset of that many (``sim.config.subset_ids``); the predict
+    stage takes the same subset."""
+    return subset_ids(dataset.ids(split), max_assemblies, seed)
+
+
+def ground_truth(dataset: Dataset, split: str | None, max_assemblies: int = 0, seed: int = 0) -> list[GroundTruth]:
+    """The true arrays of the evaluated assemblies of `split` (``evaluated_ids``), parts in true step order."""
+    ids = evaluated_ids(dataset, split, max_assemblies, seed)
     if not ids:
         raise ValueError(f"{dataset.root}: no assemblies in split {split!r}; set metrics.split")
     assemblies = dataset.assemblies.set_index("assembly_id")

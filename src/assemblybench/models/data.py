@@ -122,12 +122,15 @@ def make_sample(record: AssemblyRecord, features: dict, n_points: int, seed: int
 
 
 def load_samples(dataset: Dataset, features_dir, split: str, n_points: int, seed: int, masked: bool,
-                 max_parts: int | None = None) -> list[Sample]:
-    """The split's samples; an assembly with more than `max_parts` parts (``model.max_parts``)
-    is left out with a warning naming it (``oversized``), never cut to fit."""
+                 max_parts: int | None = None, max_assemblies: int = 0) -> list[Sample]:
+    """The split's samples (with `max_assemblies` > 0 a seeded subset of that many, the one the
+    evaluate stage scores: ``metrics.max_assemblies``); an assembly with more than `max_parts`
+    parts (``model.max_parts``) is left out with a warning naming it (``oversized``), never cut to fit."""
+    from ..sim.config import subset_ids  # the one seeded-subset rule (simulation and evaluation share it)
+
     samples = []
     family = dataset.assemblies.set_index("assembly_id")["family"]
-    for a in tqdm(dataset.ids(split), desc=f"load {split}", unit="assembly", leave=False):
+    for a in tqdm(subset_ids(dataset.ids(split), max_assemblies, seed), desc=f"load {split}", unit="assembly", leave=False):
         record = dataset.load(a)
         if max_parts is not None and record.n_parts > max_parts:
             log.warning("%s", oversized(a, record.n_parts, max_parts))

@@ -80,7 +80,7 @@ def run_evaluate(args) -> int:
         if not (args.variant and args.setting):
             raise ValueError("pass both --variant and --setting, or neither")
         variants = [(args.variant, args.setting)]
-    metrics, failures = evaluate_tables(ground_truth(dataset, cfg.split), predictions, rollouts, cfg, seed, args.predictions,
+    metrics, failures = evaluate_tables(ground_truth(dataset, cfg.split, cfg.max_assemblies, seed), predictions, rollouts, cfg, seed, args.predictions,
                                         args.rollouts or "", variants, simulated_subset(dataset, sim, seed))
     schema.write_table(metrics, args.out, schema.METRICS)
     schema.write_table(failures, args.failures or failures_path(args.out), schema.REJECTS)

@@ -44,8 +44,10 @@ def run_fit_table(args) -> None:
     table = fit_table(train, test, **kw)
     Path(args.out_csv).parent.mkdir(parents=True, exist_ok=True)
     table.to_csv(args.out_csv, index=False)
+    n_train, n_test = (max(m.assembly_id.nunique() for m in split.values()) for split in (train, test))
     Path(args.out_md).write_text(
-        f"Static metrics, GT-order setting, on the training split (what the model fits) and the test split (what "
+        f"Static metrics, GT-order setting, on {n_train} assemblies of the training split (what the model fits; "
+        f"a seeded subset when metrics.train_split_assemblies is set) and the {n_test} of the test split (what "
         f"it generalises to); PA with a {kw['level']:.0%} percentile-bootstrap interval over assemblies.\n\n"
         + fit_markdown(table, kw["level"]))
     log.info("fit vs generalisation: %d variants -> %s", table.variant.nunique(), args.out_md)

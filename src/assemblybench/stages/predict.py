@@ -43,7 +43,7 @@ def _predict_learned(args, variant, config: dict, seed: int):
     # an assembly beyond the model's size gets no rows; the evaluate stage counts it as failed
     max_parts = int(traj_spec["model"].get("max_parts", ModelConfig.max_parts))
     samples = load_samples(Dataset(args.dataset), args.features, args.split, n_points, seed, variant.mask_steps > 0,
-                           max_parts)
+                           max_parts, args.max_assemblies)
     return predict_variant(variant.name, order_model, trajectory_model, samples, seed, device), len(samples)
 
 
@@ -53,7 +53,8 @@ def _predict_baseline(args, variant, config: dict, seed: int):
     train_cfg = TrainConfig.from_dict({k: v for k, v in (config.get("train") or {}).items() if k != "distributed"}, seed)
     max_parts = ModelConfig.from_dict(config.get("model")).max_parts
     dataset = Dataset(args.dataset)
-    samples = load_samples(dataset, args.features, args.split, train_cfg.n_points, seed, False, max_parts)
+    samples = load_samples(dataset, args.features, args.split, train_cfg.n_points, seed, False, max_parts,
+                           args.max_assemblies)
     train = load_samples(dataset, args.features, "train", train_cfg.n_points, seed, False, max_parts) \
         if variant.model == "mean_pose" else []
     return predict_baseline(variant.name, variant.model, samples, train, seed), len(samples)
@@ -68,6 +69,8 @@ def register(subparsers) -> None:
     p.add_argument("--dataset", required=True)
     p.add_argument("--variants", required=True)
     p.add_argument("--split", default="test")
+    p.add_argument("--max-assemblies", type=int, default=0,
+                   help="predict a seeded subset of this many assemblies of the split (metrics.max_assemblies); 0: all")
     p.add_argument("--out", required=True, help="predictions.parquet")
     add_common(p)
     p.set_defaults(func=run_predict)
