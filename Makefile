@@ -24,12 +24,18 @@ test: $(STAMP)
 test-fast: $(STAMP)
 	pytest -q -m "not slow"
 
-# Headless OpenGL (EGL on Mesa) for the line-art renderer.
+# Headless OpenGL (EGL on Mesa) for the line-art renderer; headless Chromium (software
+# WebGL) for the browser test of the 3D viewer pages (CHROMIUM=<executable> to use another).
 system-deps:
 	@if ! ldconfig -p | grep -q libEGL_mesa; then \
 		echo "installing EGL/Mesa for headless rendering"; \
 		(apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libegl1 libegl-mesa0 libgl1-mesa-dri >/dev/null) \
 		|| { echo "could not install libegl1 libegl-mesa0 libgl1-mesa-dri: install them with your package manager"; exit 1; }; \
+	fi
+	@if [ -z "$$CHROMIUM" ] && ! command -v chromium >/dev/null 2>&1; then \
+		echo "installing chromium for the viewer's browser test"; \
+		(apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null) \
+		|| { echo "could not install Debian's chromium package (the viewer's browser test needs it): install it with your package manager, or set CHROMIUM to a Chromium or Chrome executable"; exit 1; }; \
 	fi
 
 $(STAMP): environment.lock pyproject.toml | system-deps

@@ -29,7 +29,7 @@ COMMANDS = {
     "simulate-gt-arm": "sim_experiments", "friction-table": "sim_experiments", "postprocess": "sim_experiments",
     "evaluate": "evaluate", "evaluate-gt-sim": "evaluate", "evaluate-text-effect": "evaluate",
     "classical": "classical",
-    "report": "report", "fit-table": "generalisation", "scaling-table": "generalisation",
+    "report": "report", "viewer": "viewer", "fit-table": "generalisation", "scaling-table": "generalisation",
     "readme-results": "readme",
     "bench-dataset": "bench", "bench-render": "bench", "bench-rollouts": "bench", "bench-training": "bench",
 }

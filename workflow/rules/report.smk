@@ -104,6 +104,7 @@ rule report_page:
         dataset_stats=[f"{RESULTS}/tables/dataset_stats.csv", f"{RESULTS}/figures/dataset_stats.png"],
         manual_steps=f"{RESULTS}/manuals/steps.parquet",
         variants=VARIANTS_FILE,
+        viewer=VIEWER_DIR,  # rules/viewer.smk; the page links every viewer page
     output:
         f"{RESULTS}/report/index.html",
     log:
@@ -116,4 +117,4 @@ rule report_page:
         results=RESULTS,
     shell:
         "assemblybench report --results {params.results:q} --only page --variants {input.variants:q} --page {output:q} "
-        "--config {params.config:q} --log {log:q}"
+        "--viewer {input.viewer:q} --config {params.config:q} --log {log:q}"

@@ -38,6 +38,11 @@ class ReportConfig:
     qualitative_max_steps: int = 6
     manual_links: int = 5
     split: str = "test"
+    viewer_variant: str = "assemblydyno"
+    viewer_setting: str = "gt_order"
+    viewer_split: str = "test"
+    viewer_max_faces: int = 1500
+    viewer_max_error: float = 0.005
 
 
 @dataclass
@@ -187,8 +192,10 @@ def _read_csv_table(path: Path) -> pd.DataFrame | None:
 
 
 def write_report_page(tables_dir: str | Path, figures_dir: str | Path, page: str | Path, manuals_dir: str | Path | None = None,
-                      preferred_manuals: list[str] | None = None, n_manuals: int = 5, title: str = "AssemblyBench results") -> Path:
-    """The HTML page with every table of ``TABLES`` and figure of ``FIGURES`` (and the dataset statistics when present)."""
+                      preferred_manuals: list[str] | None = None, n_manuals: int = 5, title: str = "AssemblyBench results",
+                      viewers: list[dict] | None = None) -> Path:
+    """The HTML page with every table of ``TABLES`` and figure of ``FIGURES`` (and the dataset statistics when present);
+    `viewers`: the 3D viewer pages to link (``viewer_index.viewer_links``), None when they were not built."""
     tables_dir, figures_dir, page = Path(tables_dir), Path(figures_dir), Path(page)
     sections = []
     for stem, (head, caption) in {**EXTRA_TABLES, **TABLES}.items():
@@ -209,5 +216,5 @@ def write_report_page(tables_dir: str | Path, figures_dir: str | Path, page: str
     links = manual_links(Path(manuals_dir) if manuals_dir else None, page.parent, preferred_manuals or [], n_manuals)
     intro = ("Every number of the paper's experiments and appendix, ours beside the paper's (in parentheses). "
              "Chamfer distances in 1e-3 normalised units, PA / SR in %.")
-    write_page(page, report_page(title, intro, sections, links))
+    write_page(page, report_page(title, intro, sections, links, viewers))
     return page

@@ -47,12 +47,45 @@ def _figure_html(path: Path, title: str) -> str:
     return f'<img src="data:image/png;base64,{data}" alt="{escape(title)}">'
 
 
-def report_page(title: str, intro: str, sections: list[Section], manual_links: list[tuple[str, str]]) -> str:
-    """HTML text. `manual_links`: (label, href relative to the page)."""
+TRACK_NAMES = {"gt": "true", "pred": "predicted", "sim": "simulated"}
+
+
+def _percent(value) -> str:
+    return "" if value is None else f"{100 * value:.1f}"
+
+
+def viewers_html(viewers: list[dict]) -> str:
+    """The table linking every 3D viewer page (rows of ``viewer_index.viewer_links``)."""
+    if not viewers:
+        return '<p class="note">no viewer pages were built (no assembly in report.viewer_split)</p>'
+    head = viewers[0]
+    out = [f'<p class="note">Each page animates the parts of one assembly along the true trajectories, '
+           f'{escape(str(head.get("variant")))}\'s predicted ones ({escape(str(head.get("setting")))} setting) and their '
+           "Newton rollouts, beside the manual's diagram and text of each step, from the manual's camera. "
+           "The pages work offline; three.js is in the same folder.</p>",
+           '<div class="scroll"><table><thead><tr><th>assembly</th><th>family</th><th>parts</th><th>tracks</th>'
+           "<th>PA (%)</th><th>sim PA (%)</th><th>failed rollouts</th><th>page (kB)</th></tr></thead><tbody>"]
+    for v in viewers:
+        metrics = v.get("metrics") or {}
+        failed = "" if v.get("failed_parts") is None else str(v["failed_parts"])
+        tracks = ", ".join(TRACK_NAMES.get(t, t) for t in v.get("tracks", []))
+        out.append(f'<tr><td><a href="{escape(v["href"])}">{escape(v["assembly_id"])}</a></td><td>{escape(v["family"])}</td>'
+                   f'<td>{v["n_parts"]}</td><td>{escape(tracks)}</td><td>{_percent(metrics.get("pa"))}</td>'
+                   f'<td>{_percent(metrics.get("sim_pa"))}</td><td>{failed}</td><td>{v["bytes"] / 1e3:.0f}</td></tr>')
+    out.append("</tbody></table></div>")
+    return "\n".join(out)
+
+
+def report_page(title: str, intro: str, sections: list[Section], manual_links: list[tuple[str, str]],
+                viewers: list[dict] | None = None) -> str:
+    """HTML text. `manual_links`: (label, href relative to the page); `viewers`: the 3D viewer pages, None if not built."""
     out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
            f"<title>{escape(title)}</title><style>{STYLE}</style></head><body>",
            f"<h1>{escape(title)}</h1>", f'<p class="note">{escape(intro)}</p>']
-    out.append("<ul>" + "".join(f'<li><a href="#s{i}">{escape(s.title)}</a></li>' for i, s in enumerate(sections)) + "</ul>")
+    toc = [f'<li><a href="#s{i}">{escape(s.title)}</a></li>' for i, s in enumerate(sections)]
+    if viewers is not None:
+        toc.append('<li><a href="#viewers">3D viewers: true, predicted and simulated assembly</a></li>')
+    out.append("<ul>" + "".join(toc) + "</ul>")
     for i, s in enumerate(sections):
         out.append(f'<h2 id="s{i}">{escape(s.title)}</h2>')
         if s.caption:
@@ -63,6 +96,9 @@ def report_page(title: str, intro: str, sections: list[Section], manual_links: l
             out.append(f"<figure>{_figure_html(s.figure, s.title)}</figure>")
         if s.note:
             out.append(f'<p class="note">{escape(s.note)}</p>')
+    if viewers is not None:
+        out.append('<h2 id="viewers">3D viewers: true, predicted and simulated assembly</h2>')
+        out.append(viewers_html(viewers))
     out.append('<h2 id="manuals">Manuals</h2>')
     if manual_links:
         out.append("<ul>" + "".join(f'<li><a href="{escape(href)}">{escape(label)}</a></li>' for label, href in manual_links) + "</ul>")

@@ -34,6 +34,7 @@ from ..report.build import (
     write_report_page,
     write_result_tables,
 )
+from ..report.viewer_index import viewer_links
 
 log = logging.getLogger(__name__)
 PARTS = ("tables", "figures", "page")
@@ -59,6 +60,7 @@ def register(subparsers) -> None:
     p.add_argument("--tables", help="output folder for tables (default RESULTS/tables)")
     p.add_argument("--figures", help="output folder for figures (default RESULTS/figures)")
     p.add_argument("--page", help="output HTML page (default RESULTS/report/index.html)")
+    p.add_argument("--viewer", help="folder of 3D viewer pages (`assemblybench viewer`) that the page links")
     p.add_argument("--config", default="{}", help="config YAML file, or its report/metrics/sim sections as JSON")
     p.add_argument("--log", help="log file")
     p.set_defaults(func=run_report)
@@ -110,6 +112,7 @@ def run_report(args) -> int:
         if inputs.dataset is not None and (inputs.dataset / "assemblies.parquet").exists():
             poses, _ = qualitative_poses(inputs, cfg)
             preferred = qualitative_assemblies(poses, Dataset(inputs.dataset), cfg.split, cfg.qualitative_assemblies)
-        write_report_page(tables, figures, page, inputs.manuals, preferred, cfg.manual_links)
+        viewers = viewer_links(args.viewer, page.parent) if args.viewer else None
+        write_report_page(tables, figures, page, inputs.manuals, preferred, cfg.manual_links, viewers=viewers)
         log.info("wrote %s", page)
     return 0
