@@ -71,10 +71,12 @@ class Browser:
             os.dup2(read_end, 3)
             os.dup2(write_end, 4)
 
+        # Chromium's own log goes to a file: an unread pipe would fill and stall it
+        self._stderr = open(os.path.join(self._profile.name, "chromium.log"), "wb")
         self._proc = subprocess.Popen(
             [find_chromium(), *FLAGS, "--remote-debugging-pipe", f"--user-data-dir={self._profile.name}",
              f"--window-size={self.width},{self.height}", "about:blank"],
-            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=self._stderr,
             preexec_fn=fds, pass_fds=(3, 4),  # the child keeps 3 and 4 (closing happens after preexec_fn)
         )
         os.close(to_browser_r)
@@ -109,8 +111,7 @@ class Browser:
                     os.close(fd)
                 except OSError:
                     pass
-            if self._proc.stderr:
-                self._proc.stderr.close()
+            self._stderr.close()
             self._profile.cleanup()
 
     # ---------------------------------------------------------------- the protocol
@@ -127,8 +128,10 @@ class Browser:
             if ready:
                 chunk = os.read(self._from_browser, 1 << 20)
                 if not chunk:
-                    err = self._proc.stderr.read().decode(errors="replace")[-2000:] if self._proc.stderr else ""
-                    raise BrowserError(f"Chromium exited (code {self._proc.poll()}): {err}")
+                    self._proc.wait(timeout=10)
+                    with open(self._stderr.name, "rb") as f:
+                        err = f.read().decode(errors="replace")[-2000:]
+                    raise BrowserError(f"Chromium exited (code {self._proc.returncode}): {err}")
                 self._buffer += chunk
         raw, self._buffer = self._buffer.split(b"\0", 1)
         return json.loads(raw)
