@@ -11,5 +11,8 @@ rerun-incomplete: true
 default-resources:
   - gpus=0
 set-resources:
+  # the Newton jobs: one at a time on the card (a 2,048-world batch holds several GiB)
   - simulate_rollouts:gpus=1
   - simulate_ground_truth:gpus=1
+  - simulate_gt_arm:gpus=1
+  - physics_postprocess:gpus=1
