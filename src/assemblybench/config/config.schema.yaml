@@ -437,7 +437,7 @@ properties:
       steps: {type: integer, minimum: 0, default: 0, description: "If > 0, train each trajectory model for this many optimiser steps (epochs = ceil(steps / batches per epoch)), so a smaller training set gets as many updates; 0: train.epochs."}
       n_train: {type: integer, minimum: 0, default: 0, description: "Train on the first n_train assemblies of a seeded shuffle of the training split (nested subsets: the data-scaling study); 0: all of it."}
       select: {type: string, enum: [val, last], default: val, description: "The weights kept as the model: those of the epoch with the lowest validation loss (val; the last epoch when there is no validation split) or of the last epoch."}
-      precision: {type: string, enum: [fp32, bf16], default: fp32, description: "bf16: the forward pass under bfloat16 autocast (poses and losses stay float32); pays on GPUs, not on CPUs here (slower than fp32)."}
+      precision: {type: string, enum: [fp32, bf16], default: fp32, description: "bf16: the forward pass under bfloat16 autocast (poses and losses stay float32); meant for GPUs (on the 2-CPU default no faster than fp32)."}
       fused_optimizer: {type: boolean, default: false, description: "AdamW's fused kernel (one kernel for all parameters; CUDA or CPU)."}
       compile: {type: boolean, default: false, description: "torch.compile the model (dynamic shapes; the first steps compile)."}
       distributed:

@@ -5,8 +5,9 @@ models keep poses, quaternion normalisation and every loss in float32
 (``models/trajectory.py``, ``models/losses.py``), so only the matmuls and
 attention run in bfloat16. ``train.fused_optimizer`` takes AdamW's fused
 kernel, ``train.compile`` wraps the model in ``torch.compile``. All three are
-off by default: on the 2-CPU default they do not pay (bfloat16 autocast was
-slower than float32 there), on a GPU they do (README, speed section).
+off by default and meant for GPUs: on the 2-CPU default bfloat16 autocast was no
+faster than float32 (8.1 vs 8.4 assemblies/s, interleaved in one process), and
+torch.compile recompiles for every new part count (2.4 assemblies/s).
 """
 
 from __future__ import annotations
