@@ -13,8 +13,15 @@ platforms=()
 for p in manylinux_2_39 manylinux_2_35 manylinux_2_34 manylinux_2_31 manylinux_2_28 manylinux_2_27 manylinux_2_24 \
          manylinux_2_17 manylinux2014 manylinux1; do platforms+=(--platform "${p}_x86_64"); done
 grep -vE '^\s*(#|$)' "$list" | while read -r req; do
-  python3 -m pip download -q --no-deps --only-binary=:all: --python-version 3.12 --implementation cp \
-      --abi cp312 --abi abi3 --abi none "${platforms[@]}" --platform any -d "$out/wheels" "$req"
+  if ! python3 -m pip download -q --no-deps --only-binary=:all: --python-version 3.12 --implementation cp \
+      --abi cp312 --abi abi3 --abi none "${platforms[@]}" --platform any -d "$out/wheels" "$req" 2>/dev/null; then
+    # no wheel on the index (a pure-Python package published as an sdist only): build one here;
+    # a wheel that is not py3-none-any would not run on the host, so refuse it
+    python3 -m pip wheel -q --no-deps -w "$out/wheels" "$req"
+    name=$(echo "${req%%==*}" | tr '-' '_')
+    ls "$out/wheels" | grep -i "^${name}-.*-py3-none-any.whl$" >/dev/null \
+      || { echo "$req: built a wheel that is not pure Python" >&2; exit 1; }
+  fi
 done
 python3 "$(dirname "$0")/gpu_wheels.py" pack "$out/wheels" "$out/parts" --part-mib "${PART_MIB:-55}"
 du -sh "$out"/parts/part*
