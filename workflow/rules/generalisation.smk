@@ -42,7 +42,7 @@ rule predict_train_split:
     shell:
         "assemblybench predict --variant {wildcards.variant:q} {params.models:q} --features {params.features:q} "
         "--dataset {params.dataset:q} --variants {params.variants:q} --split train --config {params.config:q} "
-        "--max-assemblies {params.n_assemblies} --out {output:q} --threads {threads} --log {log:q}"
+        "--max-assemblies {params.n_assemblies:q} --out {output:q} --threads {threads} --log {log:q}"
 
 
 rule evaluate_train_split:
