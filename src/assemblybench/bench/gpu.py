@@ -473,8 +473,13 @@ def run_replay(tasks_path, out_dir, settings, worlds: int = 2048, cuda_graph: bo
             res = rollout_batch(tiled, config.with_(batch_size=worlds), cuda_graph=cuda_graph)
             seconds = time.perf_counter() - start
             equal = all(np.array_equal(r.executed, once[i % len(names)].executed) for i, r in enumerate(res))
+            diffs = [1000 * float(np.abs(r.executed[:, 4:] - once[i % len(names)].executed[:, 4:]).max()) for i, r in enumerate(res)]
+            same_outcome = [reached(tiled[i], r.executed[-1]) == rows[names[i % len(names)]]["reached"] for i, r in enumerate(res)]
             entry["tiled"] = {"worlds": len(tiled), "seconds": seconds, "rollouts_per_s": len(tiled) / seconds,
-                              "equal_to_untiled": bool(equal), **model_stats(res)}
+                              "equal_to_untiled": bool(equal), "max_diff_to_untiled_mm": max(diffs),
+                              "median_diff_to_untiled_mm": float(np.median(diffs)),
+                              "worlds_over_0.1mm": int(sum(d > 0.1 for d in diffs)),
+                              "reached_same_as_untiled": int(sum(same_outcome)), **model_stats(res)}
             print(f"[{name}] {len(tiled)} worlds: {seconds:.1f} s, {len(tiled) / seconds:.1f} rollouts/s, "
                   f"equal {equal}, {entry['tiled']}", flush=True)
         (out_dir / "gpu_replay.json").write_text(json.dumps(report, indent=1, default=str))
