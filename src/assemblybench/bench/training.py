@@ -74,6 +74,7 @@ def make_batch(items: list[Item], shape: dict, device) -> dict[str, torch.Tensor
 def measure(cfg: dict, *, batch: int = 64, accumulation: int = 1, max_parts: int = 20, points: int = 0, tokens: int = 49,
             channels: int = 1280, text: int = 384, times: int = 12, steps: int = 10, warmup: int = 2, tf32: bool = False,
             inference: int = 0, device: str = "auto", precision: str = "", fused: bool = False,
+            nondeterministic: bool = False,
             compile: bool = False) -> dict:
     """The figures of one run (see the module's docstring) for config `cfg` (its model and train sections)."""
     model_cfg = ModelConfig.from_dict(cfg.get("model"))
@@ -87,6 +88,8 @@ def measure(cfg: dict, *, batch: int = 64, accumulation: int = 1, max_parts: int
     loss_points = min(train_cfg.loss_points, shape["P"])
     with distributed.session(distributed.DistributedConfig(backend="auto"), device) as (ctx, device):
         seed_everything(0, device)
+        if nondeterministic:  # what the training's deterministic kernels (seed_everything, on CUDA) cost
+            torch.use_deterministic_algorithms(False)
         torch.backends.cuda.matmul.allow_tf32 = tf32
         torch.backends.cudnn.allow_tf32 = tf32
         model = TrajectoryModel(shape["C"], shape["E"], model_cfg.dim, model_cfg.heads, model_cfg.part_layers,
@@ -128,6 +131,7 @@ def measure(cfg: dict, *, batch: int = 64, accumulation: int = 1, max_parts: int
         result = {
             "device": torch.cuda.get_device_name(device) if device.type == "cuda" else f"cpu x{torch.get_num_threads()}",
             "processes": ctx.world_size, "batch": batch, "accumulation": accumulation, "tf32": tf32,
+            "deterministic": torch.are_deterministic_algorithms_enabled(),
             "precision": train_cfg.precision, "fused_optimizer": train_cfg.fused_optimizer, "compile": train_cfg.compile,
             "dim": model_cfg.dim, "points": shape["P"], "max_parts": max_parts,
             "mean_parts": float(np.mean([i.n_parts for c in batches[warmup :] for i in c])),
@@ -182,6 +186,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, default=10)
     p.add_argument("--warmup", type=int, default=2)
     p.add_argument("--tf32", action="store_true", help="allow TF32 matmuls (the default training keeps fp32)")
+    p.add_argument("--nondeterministic", action="store_true",
+                   help="turn off the deterministic kernels the training asks for on CUDA (to time what they cost)")
     p.add_argument("--inference", type=int, default=0, help="also time this many one-assembly forward passes")
     p.add_argument("--device", default="auto")
     p.add_argument("--precision", default="", choices=["", "fp32", "bf16"], help="override train.precision")
