@@ -320,8 +320,10 @@ def rollout_batch(
     ``plan_chunks``). Results are in task order.
 
     `progress`: optional callable(n_done) called after each wave of models finishes.
-    `cuda_graph`: on CUDA, replay each interval's kernels as a captured CUDA graph (no effect on CPU;
-    off by default until GPU results with graphs have been compared with those without, see gpu_bench).
+    `cuda_graph`: on CUDA, replay each interval's kernels as a captured CUDA graph (no effect on CPU).
+    Off by default: on an H200 a 512-world batch gave identical results with and without graphs and
+    took 4.07 s with them against 3.56 s without (the capture costs more than the launches it saves,
+    since the batch's time goes to building the model on the host; docs/gpu_bench_h200.md).
     """
     prepared = [_prepare(task, config) for task in tasks]
     results: list[RolloutResult | None] = [None] * len(tasks)
