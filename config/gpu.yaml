@@ -128,6 +128,11 @@ model:
   max_parts: 20
 
 train:
+  # speed settings, written out at their defaults (measured on an H200, paper-scale model, batch 64,
+  # docs/gpu_run.md): fp32 5.91 steps/s; bf16 autocast + fused AdamW 3.08 (host-bound); compile failed
+  precision: fp32       # GPU: bf16 measured slower here
+  fused_optimizer: false  # GPU: measured only together with bf16
+  compile: false        # GPU: torch.compile raised on this model
   epochs: 1000
   order_epochs: 1000
   batch_size: 64
