@@ -131,8 +131,9 @@ def test_report_rules_build_the_page_with_snakemake(tmp_path):
     schema.write_table(rollouts, results / "variants" / "assemblydyno" / "rollouts_gt_order.parquet", schema.ROLLOUTS)
     snakefile = tmp_path / "Snakefile"
     rules = repo / "workflow" / "rules"
-    snakefile.write_text(f'configfile: "{repo / "config" / "config.yaml"}"\n'
-                         f'include: "{rules / "common.smk"}"\ninclude: "{rules / "dataset.smk"}"\ninclude: "{rules / "report.smk"}"\n')
+    # report_page links the viewer pages (rules/viewer.smk, which reads the manuals' tables)
+    snakefile.write_text(f'configfile: "{repo / "config" / "config.yaml"}"\n' + "".join(
+        f'include: "{rules / name}.smk"\n' for name in ("common", "dataset", "manuals", "viewer", "report")))
     bin_dir = Path(sys.executable).parent
     path = f"{bin_dir}:{os.environ.get('PATH', '')}"
     if not _cli_has_report():  # until cli.py lists the stage, a shim that adds it
