@@ -127,19 +127,20 @@ class ViewerData:
             return {}
         return {aid: rows for aid, rows in frame.groupby("assembly_id", sort=False)}
 
-    @cached_property
-    def predictions(self) -> dict[str, pd.DataFrame]:
-        frame = _optional(self.src.predictions, schema.PREDICTIONS)
+    def _chosen_by_assembly(self, path: Path | None, table_schema) -> dict[str, pd.DataFrame]:
+        """The rows of the chosen variant and setting in an optional table, by assembly."""
+        frame = _optional(path, table_schema)
         if frame is not None:
             frame = frame[(frame.variant == self.src.variant) & (frame.setting == self.src.setting)]
         return self._by_assembly(frame)
 
     @cached_property
+    def predictions(self) -> dict[str, pd.DataFrame]:
+        return self._chosen_by_assembly(self.src.predictions, schema.PREDICTIONS)
+
+    @cached_property
     def rollouts(self) -> dict[str, pd.DataFrame]:
-        frame = _optional(self.src.rollouts, schema.ROLLOUTS)
-        if frame is not None:
-            frame = frame[(frame.variant == self.src.variant) & (frame.setting == self.src.setting)]
-        return self._by_assembly(frame)
+        return self._chosen_by_assembly(self.src.rollouts, schema.ROLLOUTS)
 
     @cached_property
     def rejects(self) -> dict[tuple[str, str], str]:
