@@ -84,6 +84,7 @@ smk() {
 phase() {  # phase NAME LOG TARGETS...: one snakemake run, its start, end and exit status in $ROOT/phases
   local name=$1 log=$2
   shift 2
+  [ -f "$ROOT/env.sh" ] && . "$ROOT/env.sh"  # overrides written there after the driver started
   echo "$name start $(date +%s) $(date -Is)" >> "$ROOT/phases"
   smk "$@" > "$ROOT/$log" 2>&1
   local rc=$?
@@ -140,6 +141,7 @@ progress() {
   [ -d "$ROOT/tree/benchmarks/gpu_smoke" ] && echo "benchmarks: $(find "$ROOT/tree/benchmarks/gpu_smoke" -name '*.tsv' | wc -l)" \
     "$(cd "$ROOT/tree/benchmarks/gpu_smoke" && find . -name '*.tsv' -newer "$ROOT/t0" | sed 's|^\./||; s|\.tsv$||' | tr '\n' ' ')"
   nvidia-smi --query-gpu=memory.used,utilization.gpu --format=csv,noheader 2>/dev/null
+  [ -s "$ROOT/driver.log" ] && { echo "[driver.log]"; tail -n 3 "$ROOT/driver.log"; }
   for f in phaseA.log phaseB.log phaseC.log; do
     [ -f "$ROOT/$f" ] && { echo "[$f]"; tr '\r' '\n' < "$ROOT/$f" | grep -E 'Error|error|Exception|Finished job|steps \(|%\|' | tail -n 6; }
   done
