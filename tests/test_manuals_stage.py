@@ -183,3 +183,17 @@ def test_real_assemblies_end_to_end_and_resume(real_dataset, tmp_path):
     build_manuals(real_dataset, out, ManualsConfig.from_dict({"sizes": [224, 512], "table_size": 224}), progress=False)
     assert png.stat().st_mtime_ns == stamp
     pd.testing.assert_frame_equal(schema.read_table(out / "steps.parquet"), steps)
+
+
+def test_two_worker_processes_write_what_one_writes(tmp_path):
+    flat = trimesh.Trimesh(vertices=[[0, 0, 0], [0.01, 0, 0], [0.02, 0, 0]], faces=[[0, 1, 2]], process=False)
+    nothing = dict(id="nothing", meshes=[flat, flat.copy()], part_ids=["a", "b"], kinds=[None, None],
+                   offsets=[np.zeros(3), np.array([0, 0, 0.1])], categories=["stationary", "translational"])  # fmt: skip
+    dataset = write_dataset(tmp_path / "dataset", [bad_input_assembly(), nothing])
+    cfg = ManualsConfig(sizes=[64], table_size=64, score_size=64)
+    one = build_manuals(dataset, tmp_path / "one", cfg, progress=False)
+    two = build_manuals(dataset, tmp_path / "two", cfg, progress=False, workers=2)
+    for name in one:
+        pd.testing.assert_frame_equal(one[name], two[name])
+    for rel in one["steps"].diagram_path:
+        assert (tmp_path / "one" / rel).read_bytes() == (tmp_path / "two" / rel).read_bytes()

@@ -16,6 +16,7 @@ rule manuals_render:
         f"{LOGS}/manuals_render.log",
     benchmark:
         f"{BENCH}/manuals_render.tsv"
+    threads: config["manuals"].get("workers", 1)
     params:
         config=stage_config("manuals"),
         code=stage_digest("manuals"),

@@ -265,7 +265,8 @@ def config_fingerprint(cfg: ManualsConfig) -> str:
     """Digest of the config and of the manuals code: a cached manual from other settings or code is rebuilt."""
     from ..config import code_digest
 
-    payload = json.dumps(cfg.to_dict(), sort_keys=True, default=str) + code_digest("manuals")
+    settings = {k: v for k, v in cfg.to_dict().items() if k != "workers"}  # any number of workers builds the same
+    payload = json.dumps(settings, sort_keys=True, default=str) + code_digest("manuals")
     return hashlib.sha1(payload.encode()).hexdigest()[:16]
 
 
@@ -289,31 +290,81 @@ def _save_cached(path: Path, manual: AssemblyManual, fingerprint: str) -> None:
     tmp.replace(path)
 
 
-def build_manuals(dataset_dir: str | Path, out_dir: str | Path, cfg: ManualsConfig, progress: bool = True) -> dict[str, pd.DataFrame]:
-    """Build every assembly's manual and write the four tables. Returns the tables."""
+class _Builder:
+    """One process's renderer and writer, kept for every assembly it builds (the GL context
+    and, with an LLM writer, its client are made once per process)."""
+
+    def __init__(self, dataset_dir: str | Path, out_dir: Path, cfg: ManualsConfig):
+        self.dataset, self.out_dir, self.cfg = Dataset(dataset_dir), out_dir, cfg
+        self.fingerprint = config_fingerprint(cfg)
+        self.writer = make_writer(cfg.writer, cfg.llm)
+        self.renderer = LineArtRenderer(cfg.line_style())
+
+    def close(self) -> None:
+        self.renderer.release()
+
+    def manual(self, aid: str) -> AssemblyManual | dict:
+        """The assembly's manual, from its cache or built now; a rejects row if it cannot be loaded."""
+        cache_path = self.out_dir / "cache" / f"{aid}.json"
+        manual = _load_cached(cache_path, self.out_dir, self.fingerprint)
+        if manual is None:
+            try:
+                record = self.dataset.load(aid)
+            except Exception as exc:  # unreadable mesh or table rows: record it, go on
+                log.warning("%s: cannot load: %s", aid, exc)
+                return {"stage": STAGE, "assembly_id": aid, "part_id": None, "path": str(self.dataset.root),
+                        "reason": f"cannot load assembly: {exc}"}
+            manual = build_assembly(record, self.cfg, self.out_dir, self.renderer, self.writer)
+            _save_cached(cache_path, manual, self.fingerprint)
+        return manual
+
+
+_worker_builder: _Builder | None = None
+
+
+def _start_worker(dataset_dir, out_dir, cfg) -> None:
+    from ..cli import die_with_parent  # a worker stops when its job does (killed, say)
+
+    global _worker_builder
+    die_with_parent()
+    _worker_builder = _Builder(dataset_dir, out_dir, cfg)
+
+
+def _worker_manual(aid: str):
+    return _worker_builder.manual(aid)
+
+
+def build_manuals(dataset_dir: str | Path, out_dir: str | Path, cfg: ManualsConfig, progress: bool = True,
+                  workers: int = 1) -> dict[str, pd.DataFrame]:
+    """Build every assembly's manual and write the four tables. Returns the tables.
+
+    With `workers` > 1 the assemblies are shared among that many processes, each with its
+    own GL context; every manual depends on its assembly only, so the output does not
+    depend on the number of workers."""
+    from multiprocessing import get_context
+
     from tqdm import tqdm
 
-    dataset = Dataset(dataset_dir)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    fingerprint = config_fingerprint(cfg)
-    writer = make_writer(cfg.writer, cfg.llm)
+    ids = Dataset(dataset_dir).ids()
+    bar = dict(total=len(ids), desc="manuals", unit="assembly", disable=not progress)
+    if workers > 1 and len(ids) > 1:
+        with get_context("spawn").Pool(workers, initializer=_start_worker, initargs=(dataset_dir, out_dir, cfg)) as pool:
+            manuals = list(tqdm(pool.imap(_worker_manual, ids), **bar))
+    else:
+        builder = _Builder(dataset_dir, out_dir, cfg)
+        try:
+            manuals = [builder.manual(aid) for aid in tqdm(ids, **bar)]
+        finally:
+            builder.close()
     rows: dict[str, list[dict]] = {t: [] for t in TABLES}
-    with LineArtRenderer(cfg.line_style()) as renderer:
-        for aid in tqdm(dataset.ids(), desc="manuals", unit="assembly", disable=not progress):
-            cache_path = out_dir / "cache" / f"{aid}.json"
-            manual = _load_cached(cache_path, out_dir, fingerprint)
-            if manual is None:
-                try:
-                    record = dataset.load(aid)
-                except Exception as exc:  # unreadable mesh or table rows: record it, go on
-                    rows["rejects"].append({"stage": STAGE, "assembly_id": aid, "part_id": None, "path": str(dataset.root), "reason": f"cannot load assembly: {exc}"})
-                    log.warning("%s: cannot load: %s", aid, exc)
-                    continue
-                manual = build_assembly(record, cfg, out_dir, renderer, writer)
-                _save_cached(cache_path, manual, fingerprint)
-            for t in TABLES:
-                rows[t] += getattr(manual, t)
+    for manual in manuals:
+        if isinstance(manual, dict):  # not loadable: its rejects row
+            rows["rejects"].append(manual)
+            continue
+        for t in TABLES:
+            rows[t] += getattr(manual, t)
     tables = {
         "steps": pd.DataFrame(rows["steps"], columns=schema.STEPS.names),
         "part_names": pd.DataFrame(rows["part_names"], columns=schema.PART_NAMES.names),

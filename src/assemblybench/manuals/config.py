@@ -29,6 +29,7 @@ class ManualsConfig:
     twist_min_deg: float = 15.0  # smaller turns are not mentioned
     writer: str = "template"  # "template" or "openai"
     llm: ChatConfig = field(default_factory=ChatConfig)
+    workers: int = 1  # processes; how, not what, is built (not in the cache's fingerprint)
 
     @classmethod
     def from_dict(cls, section: dict | None, seed: int = 0) -> "ManualsConfig":

@@ -19,7 +19,8 @@ def run(args: argparse.Namespace) -> int:
     config = load_config(args.config) if args.config else {}
     cfg = ManualsConfig.from_dict(config.get("manuals"), seed=int(config.get("seed", 0)))
     start = time.perf_counter()
-    tables = build_manuals(args.dataset, args.out, cfg, progress=not args.no_progress)
+    tables = build_manuals(args.dataset, args.out, cfg, progress=not args.no_progress,
+                           workers=args.workers or cfg.workers)
     steps = tables["steps"]
     logging.getLogger("assemblybench.manuals").info(
         "%d assemblies, %d steps, %d flagged steps, %d rejects in %.1f s -> %s",
@@ -36,6 +37,7 @@ def register(subparsers) -> None:
     p.add_argument("--config", default=None, help="config YAML file, or its sections as JSON; `seed` and `manuals:` are used")
     p.add_argument("--log", default=None, help="log file (progress also goes to stderr)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--workers", type=int, default=0, help="processes, each with its own GL context (default: manuals.workers)")
     p.set_defaults(func=run)
 
 
