@@ -131,8 +131,8 @@ train:
   precision: fp32       # GPU: bf16 measured slower here
   fused_optimizer: false  # GPU: measured only together with bf16
   compile: false        # GPU: torch.compile raised on this model
-  epochs: 60            # smoke: gpu.yaml 1000
-  order_epochs: 30      # smoke: gpu.yaml 1000
+  epochs: 40            # smoke: gpu.yaml 1000
+  order_epochs: 20      # smoke: gpu.yaml 1000
   batch_size: 64
   lr: 4.0e-5
   weight_decay: 1.0e-4
