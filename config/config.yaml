@@ -36,6 +36,7 @@ metrics:
   train_split_assemblies: 60   # the fit-vs-generalisation table scores a seeded 60 of the training split (all: 0)
 
 manuals:
+  workers: 2          # processes, each with its own GL context
   sizes: [224, 512]
   table_size: 224
   score_size: 224

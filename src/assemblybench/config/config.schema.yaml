@@ -175,6 +175,7 @@ properties:
     description: Instruction manuals - line-art diagrams, camera choice, part names, step texts, HTML pages.
     additionalProperties: false
     properties:
+      workers: {type: integer, minimum: 1, default: 1, description: "Processes rendering manuals, each with its own GL context; the output does not depend on it."}
       sizes:
         type: array
         items: {type: integer, minimum: 32}
