@@ -128,7 +128,7 @@ model:
 train:
   epochs: 100           # trajectory model (paper: 1000); the epoch of lowest validation loss is kept
   order_epochs: 30
-  batch_size: 16
+  batch_size: 8         # paper: 64; 8 gave AssemblyDyno validation PA 33.6 / 29.7 % (seeds 0 / 1) against 26.1 / 26.8 % at 16, for 10 % more time (README)
   lr: 1.0e-3            # paper: 4e-5 over 1000 epochs; chosen on the validation split (README)
   weight_decay: 1.0e-4
   betas: [0.9, 0.999]
