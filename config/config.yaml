@@ -95,6 +95,11 @@ sim_experiments:      # friction ablation and physics post-processing (appendix)
   postprocess_variant: assemblydyno
   postprocess_setting: gt_order
 
+scaling:              # the data-scaling study (`snakemake --cores 2 scaling`), not in the default run
+  sizes: [15, 30, 60, 120, 240]
+  variants: [assemblydyno, manualpa]
+  steps: 3000         # every size gets the optimiser steps of the default's 100 epochs of 240 at batch 8
+
 report:
   qualitative_variant: assemblydyno
   qualitative_setting: gt_order
