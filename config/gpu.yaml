@@ -39,6 +39,7 @@ metrics:
   text_effect_bins: 10
 
 manuals:
+  workers: 8            # GPU: one EGL context per process on the NVIDIA driver (not yet run there)
   sizes: [224, 512]
   table_size: 224
   score_size: 224

@@ -37,6 +37,7 @@ metrics:
   text_effect_bins: 10
 
 manuals:
+  workers: 8            # as gpu.yaml
   sizes: [224, 512]
   table_size: 224
   score_size: 224
