@@ -85,3 +85,19 @@ def test_trajectory_model_outputs_unit_quaternions_for_padded_batches_and_masked
     # the permutation matters: another order gives other poses
     other = model(batch, torch.tensor([[2, 1, 0, 3, 4], [4, 3, 2, 1, 0]]))
     assert not torch.allclose(other, out)
+
+
+def test_the_true_order_without_a_permutation_gives_the_same_poses_and_gradients_bit_for_bit():
+    torch.manual_seed(0)
+    model = TrajectoryModel(12, 8, 16, 2, 1, 1, 5, True, True, SMALL).train()
+    batch = collate([sample(0, 3), sample(1, 5)])
+    results = []
+    for order in (torch.arange(5).repeat(2, 1), None):
+        torch.manual_seed(1)  # the same dropout masks
+        model.zero_grad()
+        out = model(batch, order)
+        out.square().sum().backward()
+        results.append((out.detach(), [p.grad.clone() for p in model.parameters()]))
+    (out_a, grads_a), (out_b, grads_b) = results
+    assert torch.equal(out_a, out_b)
+    assert all(torch.equal(a, b) for a, b in zip(grads_a, grads_b))

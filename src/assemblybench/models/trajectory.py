@@ -55,22 +55,24 @@ class TrajectoryModel(nn.Module):
         self.time = nn.TransformerDecoder(dec, time_layers)
         self.head = PoseHead(dim)
 
-    def forward(self, batch: dict, step_of_part: torch.Tensor) -> torch.Tensor:
+    def forward(self, batch: dict, step_of_part: torch.Tensor | None = None) -> torch.Tensor:
         """batch: points (B, N, P, 3), mask (B, N), image/text/visible in step order;
-        step_of_part (B, N) long (the permutation Pi) -> (B, N, T, 7)."""
+        step_of_part (B, N) long (the permutation Pi), or None for the true order (part i at
+        step i, as samples are stored: no gather) -> (B, N, T, 7)."""
         mask = batch["mask"]
         B, N = mask.shape
         if N > self.step_pe.shape[0]:
             raise ValueError(f"{N} parts exceed the model's max_steps = {self.step_pe.shape[0]}")
-        step_of_part = step_of_part.clamp(0, N - 1)
-        x = self.points(batch["points"], mask) + self.step_pe[step_of_part]
+        if step_of_part is not None:
+            step_of_part = step_of_part.clamp(0, N - 1)
+        x = self.points(batch["points"], mask) + (self.step_pe[:N] if step_of_part is None else self.step_pe[step_of_part])
         x = self.parts(x, src_key_padding_mask=~mask)
 
         instr = self.instructions(batch["image"], batch["text"], batch["visible"])  # (B, N steps, K, D)
         K, D = instr.shape[2], instr.shape[3]
         # where in the diagram (patch position) and which step each token belongs to
         instr = instr + self.step_pe[:N][None, :, None] + patch_encoding(K, D).to(instr)[None, None]
-        own = torch.gather(instr, 1, step_of_part[:, :, None, None].expand(B, N, K, D))  # (B, N parts, K, D)
+        own = instr if step_of_part is None else torch.gather(instr, 1, step_of_part[:, :, None, None].expand(B, N, K, D))
         pooled = instr.mean(dim=2)  # (B, N steps, D)
         memory = torch.cat([own, pooled[:, None].expand(B, N, N, D)], dim=2)
         memory_pad = torch.cat([torch.zeros(B, N, K, dtype=torch.bool, device=mask.device),

@@ -97,10 +97,8 @@ def trajectory_step(model: TrajectoryModel, batch: dict, variant: Variant, loss_
     """The loss terms of one batch; `forward` gives the context of the forward pass
     (``training.speed.autocast``); the poses come out in float32 and the losses are float32."""
     mask = batch["mask"]
-    B, N = mask.shape
-    gt_order = torch.arange(N, device=mask.device).repeat(B, 1)
     with forward():
-        pred = model(batch, gt_order)
+        pred = model(batch)  # the true order: part i at step i
     target = batch["trajectories"][:, :, -pred.shape[2]:]  # T = 1: the final pose only
     pts = batch["points"][:, :, :loss_points]
     target = match_targets(pred, target, pts, batch["groups"], mask)
