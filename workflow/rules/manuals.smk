@@ -23,4 +23,5 @@ rule manuals_render:
         dataset=DATASET,
         out=MANUALS,
     shell:
-        "assemblybench manuals --dataset {params.dataset:q} --out {params.out:q} --config {params.config:q} --log {log:q}"
+        "assemblybench manuals --dataset {params.dataset:q} --out {params.out:q} --config {params.config:q}"
+        " --workers {threads} --log {log:q}"
