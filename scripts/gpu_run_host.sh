@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The measured run of config/gpu_smoke.yaml on an offline GPU host (docs/gpu_run.md), from the
+# The run of config/gpu_smoke.yaml, to be measured, on an offline GPU host (docs/gpu_run.md), from the
 # folders c1 .. c4 of scripts/pack_gpu_run.sh, which arrive in separate copies. Everything lives
 # under $GPU_RUN_ROOT (default /root/gpu_run); the workflow runs in its own copy of the code
 # ($ROOT/tree, from c1's git archive), with results/, logs/ and benchmarks/ there.

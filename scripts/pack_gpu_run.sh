@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Packs what the measured run of config/gpu_smoke.yaml on an offline GPU host needs
+# Packs what the run of config/gpu_smoke.yaml (to be measured) on an offline GPU host needs
 # (docs/gpu_run.md) into four folders OUT/c1 .. OUT/c4, one per size-limited copy (each under
 # 57 MB, to travel beside a checkout of about 7 MB in 64 MiB), in the order the host uses them:
 #   c1  the code at COMMIT (git archive: Snakefile, workflow, config, src, profiles, scripts),

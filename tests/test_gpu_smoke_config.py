@@ -1,5 +1,5 @@
-"""config/gpu_smoke.yaml, the reduced copy of config/gpu.yaml that docs/gpu_run.md's measured run
-used: it departs from gpu.yaml only in the keys marked "smoke:", its variants are rows of
+"""config/gpu_smoke.yaml, the reduced copy of config/gpu.yaml prepared for the GPU run of
+docs/gpu_run.md (not yet run): it departs from gpu.yaml only in the keys marked "smoke:", its variants are rows of
 config/variants.tsv, and a dry run of the targets that scripts/gpu_run_host.sh asks for plans
 every stage from the dataset to the evaluation."""
 

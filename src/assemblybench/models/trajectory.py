@@ -63,9 +63,12 @@ class TrajectoryModel(nn.Module):
         B, N = mask.shape
         if N > self.step_pe.shape[0]:
             raise ValueError(f"{N} parts exceed the model's max_steps = {self.step_pe.shape[0]}")
-        if step_of_part is not None:
+        if step_of_part is None:
+            part_pe = self.step_pe[:N]
+        else:
             step_of_part = step_of_part.clamp(0, N - 1)
-        x = self.points(batch["points"], mask) + (self.step_pe[:N] if step_of_part is None else self.step_pe[step_of_part])
+            part_pe = self.step_pe[step_of_part]
+        x = self.points(batch["points"], mask) + part_pe
         x = self.parts(x, src_key_padding_mask=~mask)
 
         instr = self.instructions(batch["image"], batch["text"], batch["visible"])  # (B, N steps, K, D)
