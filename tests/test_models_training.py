@@ -75,11 +75,27 @@ def test_training_reduces_both_losses_and_is_deterministic(tmp_path, data):
             assert {"L_P", "L_T", "L_R", "L_ST", "L_SR"} <= set(curve.component)
 
 
+def test_learning_rate_schedules_by_hand():
+    lr = train_mod.learning_rate
+    assert lr(config(lr=1e-3), 5, 40, 100) == 1e-3  # constant
+    step = config(lr=1e-3, lr_step_epochs=2, lr_gamma=0.5)
+    assert [lr(step, e, 0, 100) for e in (0, 1, 2, 5)] == pytest.approx([1e-3, 1e-3, 5e-4, 2.5e-4])
+    cosine = config(lr=1e-3, lr_cosine=True, lr_warmup_steps=4)
+    # warm-up: (s + 1) / 4 of lr; then 0.5 (1 + cos(pi (s - 4) / 96)) of lr
+    assert [lr(cosine, 0, s, 100) for s in (0, 3)] == pytest.approx([2.5e-4, 1e-3])
+    assert [lr(cosine, 0, s, 100) for s in (4, 52, 100)] == pytest.approx([1e-3, 5e-4, 0.0])
+    assert lr(config(lr=2e-3, lr_cosine=True), 0, 25, 100) == pytest.approx(2e-3 * 0.5 * (1 + np.cos(np.pi / 4)))
+    with pytest.raises(ValueError, match="two schedules"):
+        lr(config(lr_cosine=True, lr_step_epochs=3), 0, 0, 10)
+
+
 @pytest.mark.slow
-def test_a_crashed_run_resumes_to_the_same_model(tmp_path, data, monkeypatch):
+@pytest.mark.parametrize("schedule", [{}, {"lr_cosine": True, "lr_warmup_steps": 2}], ids=["constant", "cosine"])
+def test_a_crashed_run_resumes_to_the_same_model(tmp_path, data, monkeypatch, schedule):
     train, val = data
     v = Variant("tiny")
-    ref = torch.load(fit("trajectory", v, MODEL, config(epochs=4), train, val, tmp_path / "ref"), weights_only=True)
+    ref = torch.load(fit("trajectory", v, MODEL, config(epochs=4, **schedule), train, val, tmp_path / "ref"),
+                     weights_only=True)
     calls = {"n": 0}
     real_batch = train_mod.PaddedSplit.batch
 
@@ -91,10 +107,11 @@ def test_a_crashed_run_resumes_to_the_same_model(tmp_path, data, monkeypatch):
 
     monkeypatch.setattr(train_mod.PaddedSplit, "batch", crashing)
     with pytest.raises(KeyboardInterrupt):
-        fit("trajectory", v, MODEL, config(epochs=4), train, val, tmp_path / "crash")
+        fit("trajectory", v, MODEL, config(epochs=4, **schedule), train, val, tmp_path / "crash")
     assert torch.load(tmp_path / "crash" / "trajectory_last.pt", weights_only=True)["epoch"] == 1
     monkeypatch.setattr(train_mod.PaddedSplit, "batch", real_batch)
-    resumed = torch.load(fit("trajectory", v, MODEL, config(epochs=4), train, val, tmp_path / "crash"), weights_only=True)
+    resumed = torch.load(fit("trajectory", v, MODEL, config(epochs=4, **schedule), train, val, tmp_path / "crash"),
+                         weights_only=True)
     assert all(torch.allclose(ref["model_state"][k].float(), resumed["model_state"][k].float()) for k in ref["model_state"])
     assert np.array_equal(curve_total(tmp_path / "ref" / "trajectory_curve.parquet"),
                           curve_total(tmp_path / "crash" / "trajectory_curve.parquet"))

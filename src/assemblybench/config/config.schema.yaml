@@ -428,6 +428,8 @@ properties:
       betas: {type: array, items: {type: number}, minItems: 2, maxItems: 2, default: [0.9, 0.999], description: "AdamW betas."}
       lr_step_epochs: {type: integer, minimum: 0, default: 0, description: "Multiply the learning rate by lr_gamma every this many epochs; 0 keeps it constant."}
       lr_gamma: {type: number, exclusiveMinimum: 0, default: 0.9, description: "Step-decay factor."}
+      lr_cosine: {type: boolean, default: false, description: "Decay the learning rate from lr to 0 along a half cosine over the run's optimiser steps (after the warm-up); not with lr_step_epochs."}
+      lr_warmup_steps: {type: integer, minimum: 0, default: 0, description: "With lr_cosine: raise the learning rate linearly from 0 to lr over this many optimiser steps first."}
       grad_clip: {type: number, exclusiveMinimum: 0, default: 20.0, description: "Gradient-norm clip."}
       tau: {type: number, exclusiveMinimum: 0, default: 0.07, description: "InfoNCE temperature of AssemblyDyno's order loss."}
       manualpa_tau: {type: number, exclusiveMinimum: 0, default: 0.75, description: "ManualPA's Sinkhorn temperature."}

@@ -53,6 +53,8 @@ class TrainConfig:
     betas: list[float] = field(default_factory=lambda: [0.9, 0.999])
     lr_step_epochs: int = 0  # multiply lr by lr_gamma every this many epochs (0: constant)
     lr_gamma: float = 0.9
+    lr_cosine: bool = False  # decay lr to 0 along a half cosine over the run's optimiser steps
+    lr_warmup_steps: int = 0  # with lr_cosine: rise linearly from 0 over this many steps first
     grad_clip: float = 20.0
     tau: float = 0.07  # InfoNCE temperature
     manualpa_tau: float = 0.75  # ManualPA's Sinkhorn temperature

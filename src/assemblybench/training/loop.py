@@ -251,6 +251,23 @@ def epochs_of(kind: str, train_cfg: TrainConfig, n_train: int) -> int:
     return train_cfg.epochs
 
 
+def learning_rate(train_cfg: TrainConfig, epoch: int, step: int, total_steps: int) -> float:
+    """The learning rate of optimiser step `step` (0-based, counted over the whole run of
+    `total_steps`) in `epoch`: constant, decayed by lr_gamma every lr_step_epochs epochs, or
+    a linear warm-up and then a half cosine down to 0 (lr_cosine)."""
+    if train_cfg.lr_cosine:
+        if train_cfg.lr_step_epochs > 0:
+            raise ValueError("train.lr_cosine and train.lr_step_epochs are two schedules; set one of them")
+        warmup = train_cfg.lr_warmup_steps
+        if step < warmup:
+            return train_cfg.lr * (step + 1) / warmup
+        progress = (step - warmup) / max(total_steps - warmup, 1)
+        return train_cfg.lr * 0.5 * (1.0 + math.cos(math.pi * min(progress, 1.0)))
+    if train_cfg.lr_step_epochs > 0:
+        return train_cfg.lr * train_cfg.lr_gamma ** (epoch // train_cfg.lr_step_epochs)
+    return train_cfg.lr
+
+
 def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainConfig, train: list[Sample],
         val: list[Sample], out_dir: str | Path, ctx: Context = SINGLE, accumulation: int = 1,
         device: torch.device | None = None) -> Path:
@@ -305,10 +322,8 @@ def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainCon
     check_every = math.ceil(epochs / 100)
     bar = tqdm(range(start, epochs), desc=f"{variant.name} {kind}", unit="epoch", initial=start, total=epochs,
                disable=not ctx.is_main)
+    steps_per_epoch = math.ceil(len(train) / train_cfg.batch_size)
     for epoch in bar:
-        if train_cfg.lr_step_epochs > 0:
-            for group in optimiser.param_groups:
-                group["lr"] = train_cfg.lr * train_cfg.lr_gamma ** (epoch // train_cfg.lr_step_epochs)
         model.train()
         order = torch.randperm(len(train), generator=torch.Generator().manual_seed(train_cfg.seed * 100_003 + epoch))
         sums: dict[str, float] = {}
@@ -317,6 +332,9 @@ def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainCon
             n_parts = train_split.n_parts[chunk].tolist()
             if len(chunk) == 1 and sum(n_parts) < 2:
                 continue  # batch norm needs two parts
+            for group in optimiser.param_groups:
+                group["lr"] = learning_rate(train_cfg, epoch, epoch * steps_per_epoch + i // train_cfg.batch_size,
+                                            epochs * steps_per_epoch)
             try:
                 shares = optimiser_step(net, optimiser, step, chunk, n_parts, train_split.batch, weights,
                                         train_cfg.grad_clip, ctx, accumulation, label=f"{variant.name}/{kind} epoch {epoch}")
