@@ -14,6 +14,9 @@
 #   progress       a short status
 #   wait SECONDS   wait at most SECONDS (and never past $ROOT/stop_at) for $ROOT/done, with progress
 #   collect OUT    the run's tables, metrics, small parquet files, logs and benchmarks: OUT/run.tar.gz
+#   one-call OUT   what c1 alone allows in one short call, after setup-base: phase A (bounded by
+#                  PHASE_A_S seconds), then the training benchmark in fp32 and in bf16 with fused AdamW;
+#                  then collect OUT
 set -uo pipefail
 ROOT=${GPU_RUN_ROOT:-/root/gpu_run}
 CONFIG=config/gpu_smoke.yaml
@@ -173,6 +176,28 @@ collect() {
   ls -la "$out"
 }
 
+bench_training() {  # bench_training NAME ARGS...: one run of the training benchmark on the card, timed in $ROOT/phases
+  local name=$1
+  shift
+  echo "bench_$name start $(date +%s)" >> "$ROOT/phases"
+  timeout 150 python3 -m assemblybench.bench.training --config $CONFIG --steps 15 --warmup 3 --device cuda "$@" \
+    >> "$ROOT/bench_training.json" 2>> "$ROOT/bench_training.err"
+  echo "bench_$name end $(date +%s) rc=$?" >> "$ROOT/phases"
+}
+
+one_call() {
+  environment
+  cd "$ROOT/tree" || return 1
+  echo "A start $(date +%s) $(date -Is)" >> "$ROOT/phases"
+  timeout "${PHASE_A_S:-330}" python3 -m snakemake --cores 16 --profile profiles/gpu --configfile "$CONFIG" \
+    --scheduler greedy --keep-going $R/tables/dataset_stats.md $R/manuals/steps.parquet > "$ROOT/phaseA.log" 2>&1
+  echo "A end $(date +%s) rc=$?" >> "$ROOT/phases"
+  bench_training fp32
+  bench_training bf16_fused --precision bf16 --fused
+  touch "$ROOT/done"
+  collect "$1"
+}
+
 case ${1:-} in
   stage) stage "$2" ;;
   setup-base) setup_base ;;
@@ -181,5 +206,6 @@ case ${1:-} in
   progress) progress ;;
   wait) wait_done "$2" ;;
   collect) collect "$2" ;;
-  *) sed -n '2,19p' "$0"; exit 2 ;;
+  one-call) one_call "${2:?one-call OUT}" ;;
+  *) awk 'NR > 1 && /^#/ {print; next} NR > 1 {exit}' "$0"; exit 2 ;;
 esac
