@@ -5,7 +5,7 @@ seed: 0
 variants: config/variants.tsv
 
 dataset:
-  n_assemblies: 600   # 480 train, 60 val, 60 test; 480 training assemblies at 50 epochs gave validation PA 39.3 % (README)
+  n_assemblies: 600   # 598 built (2 rejected): 478 train, 60 val, 60 test; 50 epochs of them gave validation PA 39.3 % (README)
   families: []        # empty: every procedural family
   # share of each family (default 1); twist-and-pull families weigh more so that
   # rotational parts reach the paper's share (5.84 %)
@@ -98,7 +98,7 @@ sim_experiments:      # friction ablation and physics post-processing (appendix)
 scaling:              # the data-scaling study (`snakemake --cores 2 scaling`), not in the default run
   sizes: [30, 60, 120, 240, 480]
   variants: [assemblydyno, manualpa]
-  steps: 3000         # every size gets the optimiser steps of the default's 50 epochs of 480 at batch 8
+  steps: 3000         # every size gets the optimiser steps of the default's 50 epochs of 478 at batch 8
 
 report:
   qualitative_variant: assemblydyno
@@ -131,7 +131,7 @@ model:
   max_parts: 20         # larger assemblies are skipped by name (paper: 2..20 parts)
 
 train:
-  epochs: 50            # trajectory model (paper: 1000): 3,000 optimiser steps of 480 at batch 8; the epoch of lowest validation loss is kept
+  epochs: 50            # trajectory model (paper: 1000): 3,000 optimiser steps of 478 at batch 8; the epoch of lowest validation loss is kept
   order_epochs: 15      # the optimiser steps that 30 epochs of 240 took
   batch_size: 8         # paper: 64; 8 gave AssemblyDyno validation PA 33.6 / 29.7 % (seeds 0 / 1) against 26.1 / 26.8 % at 16, for 10 % more time (README)
   lr: 1.0e-3            # paper: 4e-5 over 1000 epochs; chosen on the validation split (README)
