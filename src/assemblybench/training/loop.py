@@ -1,7 +1,8 @@
 """Training loops of the order model and the trajectory model (trained separately).
 
-AdamW, gradient clipping, optional step decay; deterministic given the seed
-(seeded initialisation and per-epoch shuffles, deterministic algorithms);
+AdamW, gradient clipping, an optional step or cosine decay of the learning rate;
+deterministic given the seed (seeded initialisation and per-epoch shuffles,
+deterministic algorithms);
 ``last.pt`` after every epoch so a crashed run resumes where it stopped; the
 final checkpoint carries the configuration needed to rebuild the model.
 The trajectory model always sees the ground-truth order (Pi = identity, since
