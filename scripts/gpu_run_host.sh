@@ -117,18 +117,12 @@ driver() {
   phase B phaseB.log --retries 1 "${targets[@]}"
   mkdir -p logs/gpu_smoke/report
   report_tables tables_by_hand
-  if [ "$(date +%s)" -lt "$(cat "$ROOT/deadline")" ]; then
-    echo "bench_training start $(date +%s)" >> "$ROOT/phases"
-    timeout 150 python3 -m assemblybench.bench.training --config $CONFIG --steps 15 --warmup 3 --device cuda \
-      > "$ROOT/bench_training.json" 2> "$ROOT/bench_training.err"
-    local rc=$?
-    echo "bench_training end $(date +%s) rc=$rc" >> "$ROOT/phases"
-  fi
+  [ "$(date +%s)" -lt "$(cat "$ROOT/deadline")" ] && bench_training fp32
   if [ "$(date +%s)" -lt "$(( $(cat "$ROOT/deadline") + 60 ))" ]; then
     echo "C start $(date +%s)" >> "$ROOT/phases"
     timeout 300 python3 -m snakemake --cores 16 --profile profiles/gpu --configfile "$CONFIG" --resources gpus=3 \
       --scheduler greedy --keep-going $R/tables/postprocess.parquet $R/tables/friction.parquet > "$ROOT/phaseC.log" 2>&1
-    rc=$?
+    local rc=$?
     echo "C end $(date +%s) rc=$rc" >> "$ROOT/phases"
     local extra=()
     [ -f $R/tables/postprocess.parquet ] && extra+=(--postprocess $R/tables/postprocess.parquet)
