@@ -2,7 +2,7 @@
 # Every key is described in src/assemblybench/config/config.schema.yaml.
 name: default
 seed: 0
-variants: config/variants.tsv
+variants: config/variants_default.tsv   # config/variants.tsv (the paper's weights) with lambda_SR = 1 in place of 20, which stays as the row lambda_sr_20: chosen on the validation split (README)
 
 dataset:
   n_assemblies: 600   # 598 built (2 rejected): 478 train, 60 val, 60 test; 50 epochs of them gave validation PA 39.3 % (README)

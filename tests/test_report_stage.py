@@ -6,6 +6,7 @@ import re
 
 import pandas as pd
 import pytest
+import yaml
 
 from assemblybench.cli import main
 from assemblybench.report import figures
@@ -97,8 +98,9 @@ def test_report_rules_build_the_page_with_snakemake(tmp_path):
     repo = Path(__file__).resolve().parents[1]
     results = write_results(tmp_path / "results" / "default")
     (tmp_path / "config").mkdir()
-    shutil.copy(repo / "config" / "variants.tsv", tmp_path / "config" / "variants.tsv")
-    names = pd.read_csv(tmp_path / "config" / "variants.tsv", sep="\t").name
+    variants_file = yaml.safe_load((repo / "config" / "config.yaml").read_text())["variants"]  # the default's table
+    shutil.copy(repo / variants_file, tmp_path / variants_file)
+    names = pd.read_csv(tmp_path / variants_file, sep="\t").name
     for variant in names:  # every variant "run": copies of the wo_text tables under its name
         for setting in ("standard", "gt_order"):
             path = results / "metrics" / variant / f"{setting}.parquet"
@@ -123,7 +125,7 @@ def test_report_rules_build_the_page_with_snakemake(tmp_path):
     from assemblybench.models.config import load_variant
 
     for variant in names:
-        curve = results / "order" / load_variant(tmp_path / "config" / "variants.tsv", variant).order_key / "order_curve.parquet"
+        curve = results / "order" / load_variant(tmp_path / variants_file, variant).order_key / "order_curve.parquet"
         curve.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy(results / "variants" / "assemblydyno" / "trajectory_curve.parquet", curve)
     predictions = pd.read_parquet(results / "variants" / "assemblydyno" / "predictions.parquet")

@@ -100,7 +100,7 @@ def result_tables(inputs: ReportInputs) -> dict[str, pd.DataFrame]:
     return {
         "main": rt.main_table(metrics),
         "per_category": rt.category_table(metrics),
-        "loss_ablation": rt.ablation_table(metrics),
+        "loss_ablation": rt.ablation_table(metrics, variants=inputs.variants),
         "masked_diagrams": rt.masked_table(metrics),
         "classical_planning": rt.classical_table(_read(inputs.classical), str(inputs.classical)),
         "simulator_sanity": rt.simulator_table(gt_sim, exceptions, _read(inputs.friction), _read(inputs.postprocess),

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Sequence
 
 import pandas as pd
 
@@ -173,10 +174,15 @@ def category_table(metrics: MetricsTables, categories: list[str] | None = None) 
     return pd.DataFrame(rows)
 
 
-def ablation_table(metrics: MetricsTables, setting: str = paper.ABLATION_SETTING) -> pd.DataFrame:
-    """Appendix: loss ablations and loss-weight sensitivity (GT part order)."""
+def ablation_table(metrics: MetricsTables, setting: str = paper.ABLATION_SETTING,
+                   variants: Sequence[str] | None = None) -> pd.DataFrame:
+    """Appendix: loss ablations and loss-weight sensitivity (GT part order).
+
+    With `variants` (the run's variants table) a sensitivity row that table lacks is left out:
+    a weight the main model itself takes has no row of its own (``paper.SENSITIVITY_VARIANTS``)."""
     rows = []
-    groups = (("Loss ablation", paper.ABLATION_VARIANTS), ("Sensitivity", paper.SENSITIVITY_VARIANTS),
+    sensitivity = [v for v in paper.SENSITIVITY_VARIANTS if variants is None or v in variants]
+    groups = (("Loss ablation", paper.ABLATION_VARIANTS), ("Sensitivity", sensitivity),
               ("Sanity baseline", paper.SANITY_BASELINES))
     for group, variants in groups:
         for variant in variants:
