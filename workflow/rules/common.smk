@@ -21,7 +21,8 @@ DATASET = f"{RESULTS}/dataset"
 DATASET_TABLES = [f"{DATASET}/{t}.parquet" for t in ("assemblies", "parts", "points", "trajectories", "steps", "rejects")]
 
 
-# One row per model variant (ablations, sensitivity, baselines): config/variants.tsv.
+# One row per model variant (ablations, sensitivity, baselines): the table config["variants"] names
+# (config/variants.tsv: the paper's; config/variants_default.tsv: the default's).
 # Every row is checked here, when the workflow is parsed (a bad row is an error naming
 # the row and the column), and names are restricted to [A-Za-z0-9_-]+: they become
 # wildcards, file paths and command-line arguments.

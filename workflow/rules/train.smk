@@ -1,5 +1,5 @@
 # One order model per distinct (model, modalities, masking), shared by the variants that
-# agree on them, and one trajectory model per row of config/variants.tsv.
+# agree on them, and one trajectory model per row of the config's variants table.
 # train.distributed.enabled: each job runs data-parallel under torchrun on nproc GPUs
 # (resources gpus = nproc; the Slurm profile's executor turns gres into --gres=gpu:nproc).
 
