@@ -184,8 +184,8 @@ def ablation_table(metrics: MetricsTables, setting: str = paper.ABLATION_SETTING
     sensitivity = [v for v in paper.SENSITIVITY_VARIANTS if variants is None or v in variants]
     groups = (("Loss ablation", paper.ABLATION_VARIANTS), ("Sensitivity", sensitivity),
               ("Sanity baseline", paper.SANITY_BASELINES))
-    for group, variants in groups:
-        for variant in variants:
+    for group, members in groups:
+        for variant in members:
             frame = metrics.get((variant, setting))
             agg = _medians(aggregate(frame)) if frame is not None else {}
             ref = paper.ABLATION.get(variant, {})
