@@ -19,6 +19,7 @@ from torch import nn
 
 from .encoding import InstructionEncoder
 from .pointnet import PointNet
+from .transformer import Encoder
 
 
 def max_patch_similarity(parts: torch.Tensor, instructions: torch.Tensor) -> torch.Tensor:
@@ -86,8 +87,7 @@ class OrderModel(nn.Module):
             raise ValueError(f"order model kind {kind!r}; use assemblydyno or manualpa")
         self.kind, self.tau, self.sinkhorn_rounds = kind, tau, sinkhorn_rounds
         self.points = PointNet(dim, pointnet_channels)
-        layer = nn.TransformerEncoderLayer(dim, heads, 2 * dim, dropout, batch_first=True, norm_first=True)
-        self.context = nn.TransformerEncoder(layer, layers, enable_nested_tensor=False) if layers > 0 else None
+        self.context = Encoder(dim, heads, 2 * dim, dropout, layers) if layers > 0 else None
         self.instructions = InstructionEncoder(image_dim, text_dim, dim, use_image, use_text)
 
     def forward(self, batch: dict) -> torch.Tensor:
@@ -95,7 +95,7 @@ class OrderModel(nn.Module):
         mask = batch["mask"]
         parts = self.points(batch["points"], mask)
         if self.context is not None:
-            parts = self.context(parts, src_key_padding_mask=~mask)
+            parts = self.context(parts, ~mask)
         instr = self.instructions(batch["image"], batch["text"], batch["visible"])
         return max_patch_similarity(parts, instr)
 

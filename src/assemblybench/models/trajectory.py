@@ -22,6 +22,7 @@ from torch import nn
 
 from .encoding import InstructionEncoder, patch_encoding, sinusoidal_encoding
 from .pointnet import PointNet
+from .transformer import Decoder, Encoder
 
 
 class PoseHead(nn.Module):
@@ -49,10 +50,8 @@ class TrajectoryModel(nn.Module):
         self.instructions = InstructionEncoder(image_dim, text_dim, dim, use_image, use_text)
         self.register_buffer("step_pe", sinusoidal_encoding(max_steps, dim))
         self.register_buffer("time_pe", sinusoidal_encoding(n_times, dim))
-        enc = nn.TransformerEncoderLayer(dim, heads, 2 * dim, dropout, batch_first=True, norm_first=True)
-        self.parts = nn.TransformerEncoder(enc, part_layers, enable_nested_tensor=False)
-        dec = nn.TransformerDecoderLayer(dim, heads, 2 * dim, dropout, batch_first=True, norm_first=True)
-        self.time = nn.TransformerDecoder(dec, time_layers)
+        self.parts = Encoder(dim, heads, 2 * dim, dropout, part_layers)
+        self.time = Decoder(dim, heads, 2 * dim, dropout, time_layers)
         self.head = PoseHead(dim)
 
     def forward(self, batch: dict, step_of_part: torch.Tensor | None = None) -> torch.Tensor:
@@ -69,7 +68,7 @@ class TrajectoryModel(nn.Module):
             step_of_part = step_of_part.clamp(0, N - 1)
             part_pe = self.step_pe[step_of_part]
         x = self.points(batch["points"], mask) + part_pe
-        x = self.parts(x, src_key_padding_mask=~mask)
+        x = self.parts(x, ~mask)
 
         instr = self.instructions(batch["image"], batch["text"], batch["visible"])  # (B, N steps, K, D)
         K, D = instr.shape[2], instr.shape[3]
@@ -84,7 +83,7 @@ class TrajectoryModel(nn.Module):
         memory, memory_pad = memory[mask], memory_pad[mask]
 
         queries = x[mask][:, None] + self.time_pe[None]  # (M, T, D)
-        h = self.time(queries, memory, memory_key_padding_mask=memory_pad)
+        h = self.time(queries, memory, memory_pad)
         poses = self.head(h)
         out = poses.new_zeros(B, N, self.n_times, 7)
         out[..., 0] = 1.0  # identity poses in the padding
