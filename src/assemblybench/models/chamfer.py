@@ -4,7 +4,7 @@ CD(X, Y) = mean_x min_y |x - y|^2 + mean_y min_x |y - x|^2  (squared distances,
 the mean each way, the two summed).
 
 The nearest neighbours are found without autograd from |x|^2 + |y|^2 - 2 x.y
-(one batched matmul for both ways); the distances to them are then recomputed directly,
+(a batched matmul, two for large sets); the distances to them are then recomputed directly,
 |x - y_nn(x)|^2, with autograd. Values are the exact squared distances, and the
 gradient is min's (it reaches each point and its nearest neighbour), while the
 backward pass never touches the n x m distance matrix.
@@ -14,14 +14,18 @@ from __future__ import annotations
 
 import torch
 
+# from this many pairs (n x m) the two ways get a product each (one CPU thread, with the
+# backward pass: 8 x 640 x 640 pairs 6.5 instead of 8.5 ms; 1088 x 32 x 32 no faster)
+SEPARATE_PRODUCTS = 128 * 128
+
 
 def _nearest(x: torch.Tensor, y: torch.Tensor, x_mask: torch.Tensor | None, y_mask: torch.Tensor | None):
     """Index of the nearest real y of every x (..., n) and of the nearest real x of every y (..., m).
 
-    One matmul gives the squared distances |x|^2 + |y|^2 - 2 x.y of every pair ([x, |x|^2, 1]
-    times [-2y, 1, |y|^2]); its row minima are the x -> y neighbours, its column minima the
-    y -> x ones. Rounding is about 1e-7 (|x|^2 + |y|^2): near ties may pick the other
-    neighbour, never a far one. A padded point gets a huge norm, so it is nobody's nearest."""
+    A matmul gives the squared distances |x|^2 + |y|^2 - 2 x.y of every pair ([x, |x|^2, 1]
+    times [-2y, 1, |y|^2]); its row minima are the x -> y neighbours, its column minima (for a
+    large matrix: the row minima of the transposed product) the y -> x ones. Rounding is about
+    1e-7 (|x|^2 + |y|^2): near ties may pick the other neighbour, never a far one. A padded point gets a huge norm, so it is nobody's nearest."""
     with torch.no_grad():
         x, y = x.detach(), y.detach()
         x_norm, y_norm = x.square().sum(-1, keepdim=True), y.square().sum(-1, keepdim=True)
@@ -32,7 +36,12 @@ def _nearest(x: torch.Tensor, y: torch.Tensor, x_mask: torch.Tensor | None, y_ma
         x_aug = torch.cat([x, x_norm, torch.ones_like(x_norm)], -1)
         y_aug = torch.cat([-2 * y, torch.ones_like(y_norm), y_norm], -1)
         distances = torch.matmul(x_aug, y_aug.transpose(-1, -2))  # (..., n, m)
-        return distances.min(-1).indices, distances.min(-2).indices  # min: faster than argmin on CPU
+        to_y = distances.min(-1).indices  # (..., n); min: faster than argmin on CPU
+        if distances.shape[-1] * distances.shape[-2] < SEPARATE_PRODUCTS:
+            return to_y, distances.min(-2).indices
+        # a large matrix: the y -> x way as row minima of the transposed product (a reduction
+        # along the last axis is nearly twice as fast on a CPU, more than the matmul costs)
+        return to_y, torch.matmul(y_aug, x_aug.transpose(-1, -2)).min(-1).indices
 
 
 def _gather_points(points: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
