@@ -56,9 +56,11 @@ def test_fused_adamw_takes_the_plain_step():
             optimiser.step()
     # the outputs, not every parameter: a linear bias right before batch norm gets rounding noise
     # for a gradient, which Adam scales up to full steps that differ between the kernels and
-    # cancel in the batch norm
-    losses = [trajectory_step(m.eval(), data, Variant("speed"), 16)["total"].item() for m in models]
-    assert losses[1] == pytest.approx(losses[0], rel=1e-5)
+    # cancel in the batch norm. Hence in training mode (no dropout here): with the batch's own
+    # statistics those biases cancel, while eval mode's running means keep a share of them
+    with torch.no_grad():
+        losses = [trajectory_step(m, data, Variant("speed"), 16)["total"].item() for m in models]
+    assert losses[1] == pytest.approx(losses[0], rel=1e-6)
 
 
 def test_unknown_precision_is_refused():

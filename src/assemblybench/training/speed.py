@@ -5,9 +5,11 @@ models keep poses, quaternion normalisation and every loss in float32
 (``models/trajectory.py``, ``models/losses.py``), so only the matmuls and
 attention run in bfloat16. ``train.fused_optimizer`` takes AdamW's fused
 kernel, ``train.compile`` wraps the model in ``torch.compile``. All three are
-off by default and meant for GPUs: on the 2-CPU default bfloat16 autocast was no
-faster than float32 (8.1 vs 8.4 assemblies/s, interleaved in one process), and
-torch.compile recompiles for every new part count (2.4 assemblies/s).
+off unless a config turns them on. The default config takes the fused optimiser
+(on one CPU thread 1.6 instead of 5.3 ms a step for its model); on the 2-CPU default
+bfloat16 autocast was no faster than float32 (8.1 vs 8.4 assemblies/s, interleaved
+in one process), and torch.compile recompiles for every new part count (2.4
+assemblies/s).
 """
 
 from __future__ import annotations
