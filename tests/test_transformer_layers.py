@@ -91,3 +91,11 @@ def test_fast_dropout_is_an_inverted_dropout():
     assert drop(x) is x
     with pytest.raises(ValueError, match="outside"):
         FastDropout(1.0)
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
+def test_dropout_mask_on_cuda_keeps_the_stated_share():
+    torch.manual_seed(5)
+    keep, _ = dropout_mask(torch.Size([400, 500]), 0.1, torch.device("cuda"))
+    assert keep.device.type == "cuda"
+    assert keep.float().mean().item() == pytest.approx(1 - round(0.1 * 65536) / 65536, abs=3e-3)
