@@ -2,10 +2,10 @@
 with ``norm_first=True``, ReLU, batch first) whose dropout masks are cheap to draw on a CPU.
 
 PyTorch's dropout draws one Bernoulli sample per element from the Mersenne twister: on the
-2-CPU default about 1 ms for a (1088, 128) activation, 50 times the multiply it masks, so
-the 20 dropouts of a training step cost more than its transformer matmuls. Here a mask
-takes 16 bits per element from 64-bit random words (``torch.Tensor.random_``, 15x faster),
-so the keep probability is 1 - p rounded to 1/65,536. The attention probabilities get the
+2-CPU default about 1 ms for a (1088, 128) activation, 50 times the multiply it masks; the
+20 dropouts of the default model's training step took 9 % of it. Here a mask takes 16 bits
+per element from 64-bit random words (``torch.Tensor.random_``, about 7x faster), so the
+keep probability is 1 - p rounded to 1/65,536. The attention probabilities get the
 same dropout (PyTorch applies it inside ``scaled_dot_product_attention``).
 
 The modules and parameter names are PyTorch's (``self_attn.in_proj_weight``, ``linear1``,
