@@ -18,12 +18,16 @@ def torch_decoder(layers: int) -> nn.Module:
     return nn.TransformerDecoder(nn.TransformerDecoderLayer(D, HEADS, HIDDEN, 0.1, batch_first=True, norm_first=True), layers)
 
 
-def test_encoder_is_pytorchs_in_eval_mode():
-    torch.manual_seed(0)
-    ours, theirs = Encoder(D, HEADS, HIDDEN, 0.1, 2), torch_encoder(2)
+def same_weights_in_eval_mode(ours: nn.Module, theirs: nn.Module) -> tuple[nn.Module, nn.Module]:
+    """Both stacks with our weights (the state-dict keys must agree), in eval mode."""
     assert set(ours.state_dict()) == set(theirs.state_dict())
     theirs.load_state_dict(ours.state_dict())
-    ours.eval(), theirs.eval()
+    return ours.eval(), theirs.eval()
+
+
+def test_encoder_is_pytorchs_in_eval_mode():
+    torch.manual_seed(0)
+    ours, theirs = same_weights_in_eval_mode(Encoder(D, HEADS, HIDDEN, 0.1, 2), torch_encoder(2))
     x = torch.randn(3, 7, D)
     padding = torch.zeros(3, 7, dtype=torch.bool)
     padding[0, 4:] = True
@@ -33,10 +37,7 @@ def test_encoder_is_pytorchs_in_eval_mode():
 
 def test_decoder_is_pytorchs_in_eval_mode():
     torch.manual_seed(1)
-    ours, theirs = Decoder(D, HEADS, HIDDEN, 0.1, 2), torch_decoder(2)
-    assert set(ours.state_dict()) == set(theirs.state_dict())
-    theirs.load_state_dict(ours.state_dict())
-    ours.eval(), theirs.eval()
+    ours, theirs = same_weights_in_eval_mode(Decoder(D, HEADS, HIDDEN, 0.1, 2), torch_decoder(2))
     queries, memory = torch.randn(5, 12, D), torch.randn(5, 9, D)
     padding = torch.zeros(5, 9, dtype=torch.bool)
     padding[:, 6:] = True
