@@ -107,13 +107,15 @@ def test_sanity_baselines_in_every_table_and_learned_rows_not_beating_them_marke
     ab = rt.ablation_table(metrics)
     assert _cell(ab, "PA (%)", Model=paper.label("mean_pose")) == "10.60" and _cell(ab, "Group", Model=paper.label("origin_identity")) == "Sanity baseline"
     # every sensitivity row of the paper ("not run" here) unless the run's variants table is given:
-    # then only its own rows (the default's main model takes lambda_SR = 1 and has lambda_sr_20 instead)
+    # then only its own rows (the default's main model takes lambda_P = lambda_SR = 1 and has
+    # lambda_sr_20 and lambda_p_20 instead)
     assert set(paper.SENSITIVITY_VARIANTS) <= {v for v in paper.VARIANT_LABELS if paper.label(v) in set(ab.Model)}
     default_names = pd.read_csv(REPO / "config" / "variants_default.tsv", sep="\t").name.tolist()
     ab_default = rt.ablation_table(metrics, variants=default_names)
     sensitivity = ab_default[ab_default.Group == "Sensitivity"].Model.tolist()
-    assert sensitivity == [paper.label(v) for v in ("lambda_r_1", "lambda_r_10", "lambda_sr_10", "lambda_sr_20")]
+    assert sensitivity == [paper.label(v) for v in ("lambda_r_1", "lambda_r_10", "lambda_sr_10", "lambda_sr_20", "lambda_p_20")]
     assert _cell(ab_default, "PA (%)", Model=paper.label("lambda_sr_20")) == "not run (79.69)"
+    assert _cell(ab_default, "PA (%)", Model=paper.label("lambda_p_20")) == "not run (79.69)"
     masked = rt.masked_table(metrics)
     assert _cell(masked, "PA (%)", Variant="origin_identity") == "9.70" and _cell(masked, "Masked", Variant="mean_pose") == "-"
     cat = rt.category_table(metrics)
@@ -164,7 +166,7 @@ def test_ablation_and_masked_tables():
     assert _cell(ab, "mFCD (1e-3)", Model="w/o L_T") == "6.92 (6.92)"
     assert _cell(ab, "sim SR (%)", Model="w/o L_T") == "25.00 (25.00)"
     assert _cell(ab, "PA (%)", Model="lambda_R = 10") == "not run (79.49)"
-    assert list(ab.Group.unique()) == ["Loss ablation", "Sensitivity", "Sanity baseline"] and len(ab) == 12
+    assert list(ab.Group.unique()) == ["Loss ablation", "Sensitivity", "Sanity baseline"] and len(ab) == 13
     masked = rt.masked_table(metrics)
     assert _cell(masked, "SR (%)", Variant="manualpa_masked") == "9.29 (9.29)"
     assert _cell(masked, "SCD (1e-3)", Variant="manualpa_masked") == "6.02 (6.02)"  # the GT-order row, not the standard one

@@ -27,6 +27,7 @@ VARIANT_LABELS = {
     "lambda_sr_1": "lambda_SR = 1",
     "lambda_sr_10": "lambda_SR = 10",
     "lambda_sr_20": "lambda_SR = 20",
+    "lambda_p_20": "lambda_P = 20",
     "assemblydyno_masked": "AssemblyDyno, masked",
     "manualpa_masked": "ManualPA, masked",
     # model-free sanity baselines (not in the paper): heuristic trajectory to a fixed guess
@@ -41,9 +42,9 @@ OURS, BASELINE = "assemblydyno", "manualpa"
 # rows added to every results table; a learned model should beat both on PA
 SANITY_BASELINES = ["origin_identity", "mean_pose"]
 ABLATION_VARIANTS = ["assemblydyno", "wo_lp", "wo_lt", "wo_lr", "wo_lsr"]
-# lambda_sr_20 is the paper's own weight: a sensitivity row where the main model takes another
-# (config/variants_default.tsv); a table shows the rows its run's variants table has
-SENSITIVITY_VARIANTS = ["lambda_r_1", "lambda_r_10", "lambda_sr_1", "lambda_sr_10", "lambda_sr_20"]
+# lambda_sr_20 and lambda_p_20 are the paper's own weights: sensitivity rows where the main model
+# takes others (config/variants_default.tsv); a table shows the rows its run's variants table has
+SENSITIVITY_VARIANTS = ["lambda_r_1", "lambda_r_10", "lambda_sr_1", "lambda_sr_10", "lambda_sr_20", "lambda_p_20"]
 TEXT_ABLATION = "wo_text"
 # (model, masked variant or the unmasked one) rows of the masked-diagram table
 MASKED_ROWS = [("assemblydyno", False), ("assemblydyno_masked", True), ("manualpa", False), ("manualpa_masked", True)]
@@ -111,6 +112,7 @@ ABLATION = {
     }.items()
 }
 ABLATION["lambda_sr_20"] = ABLATION["assemblydyno"]  # the paper's full model has lambda_SR = 20
+ABLATION["lambda_p_20"] = ABLATION["assemblydyno"]  # ... and lambda_P = 20
 ABLATION_SETTING = "gt_order"
 
 # Appendix table tab:maskout (the unmasked ManualPA row equals its GT-order row of Table 2)
