@@ -5,7 +5,7 @@ seed: 0
 variants: config/variants_default.tsv   # config/variants.tsv (the paper's weights) with lambda_P = 1 and lambda_SR = 1 in place of 20 in the AssemblyDyno rows; the paper's 20s stay as the rows lambda_p_20 and lambda_sr_20: chosen on the validation split (README)
 
 dataset:
-  n_assemblies: 600   # 598 built (2 rejected): 478 train, 60 val, 60 test; 50 epochs of them gave validation PA 39.3 % at lambda_SR 20, 43.4 % at 1 with the layers of commit d0cf2a5, 36.4 % at 1 with the current ones (README)
+  n_assemblies: 600   # 598 built (2 rejected): 478 train, 60 val, 60 test; 50 epochs of them gave validation PA 39.3 % at lambda_SR 20, 43.4 % at 1 with the layers of commit d0cf2a5, 36.4 % at 1 with the current ones at lambda_P 20, 44.0 % at lambda_P 1 (README)
   families: []        # empty: every procedural family
   # share of each family (default 1); twist-and-pull families weigh more so that
   # rotational parts reach the paper's share (5.84 %)
