@@ -19,9 +19,10 @@ def _table(name: str) -> pd.DataFrame:
     return pd.read_csv(REPO / "config" / name, sep="\t", dtype=str, keep_default_na=False).set_index("name")
 
 
-def _default_weight(row: pd.Series, column: str, paper_value: str) -> str:
+def _default_weight(paper_row: pd.Series, column: str) -> str:
+    """The default's value of `column` for a row of the paper's table."""
     old, new = CHANGED[column]
-    return new if row.model == "assemblydyno" and paper_value == old else paper_value
+    return new if paper_row.model == "assemblydyno" and paper_row[column] == old else paper_row[column]
 
 
 def test_the_default_differs_from_the_paper_only_in_lambda_p_and_lambda_sr():
@@ -34,7 +35,7 @@ def test_the_default_differs_from_the_paper_only_in_lambda_p_and_lambda_sr():
         other = [c for c in paper.columns if c not in (*CHANGED, "description") and row[c] != ref[c]]
         assert not other, f"{name}: {other} differ from config/variants.tsv"
         for column in CHANGED:
-            assert row[column] == _default_weight(ref, column, ref[column]), f"{name}: {column}"
+            assert row[column] == _default_weight(ref, column), f"{name}: {column}"
     main = default.loc["assemblydyno"].drop("description")
     for name, column in PAPER_WEIGHT_ROWS.items():
         row = default.loc[name].drop("description")
