@@ -100,6 +100,12 @@ scaling:              # the data-scaling study (`snakemake --cores 2 scaling`), 
   variants: [assemblydyno, manualpa]
   steps: 3000         # every size gets the optimiser steps of the default's 50 epochs of 478 at batch 8
 
+seeds:                # the main comparison over training seeds (`snakemake --cores 2 seeds`), not in the default run
+  train_seeds: [1, 2]   # trained beside the default's own models (the top-level seed)
+  variants: [assemblydyno, wo_text, wo_trajectory, manualpa]
+  reference: assemblydyno
+  setting: gt_order
+
 report:
   qualitative_variant: assemblydyno
   qualitative_setting: gt_order

@@ -48,6 +48,9 @@ def fake_run(root: Path, *, optional: bool = False) -> Path:
                       "sr": [0.0, 0.0], "scd": [0.0346, 0.0166], "pa_lo": [0.05, 0.07], "pa_hi": [0.12, 0.15],
                       "pa_origin_identity": 0.143}).to_csv(results / "tables" / "data_scaling.csv", index=False)
         (results / "figures" / "data_scaling.png").write_bytes(b"png of scaling")
+        (results / "tables" / "seeds.md").write_text("Training seeds, gt_order setting.\n\n| Model | seed | PA (%) |\n"
+                                                     "|---|---|---|\n| assemblydyno | 1 | 41.2 |\n")
+        (results / "figures" / "seeds.png").write_bytes(b"png of seeds")
     return results
 
 
@@ -82,7 +85,7 @@ def test_the_block_is_replaced_from_the_run_and_the_rest_kept(repo):
 def test_a_second_run_changes_nothing(repo):
     results = fake_run(repo, optional=True)
     first = update_readme(results, repo / "README.md", repo / "docs")
-    assert repo / "README.md" in first.changed and len(first.changed) == 4  # README and three figures
+    assert repo / "README.md" in first.changed and len(first.changed) == 5  # README and four figures
     files = [repo / "README.md", *sorted((repo / "docs").iterdir())]
     before = {f: (f.read_bytes(), f.stat().st_mtime_ns) for f in files}
     second = update_readme(results, repo / "README.md", repo / "docs")
@@ -104,7 +107,7 @@ def test_a_changed_run_rewrites_only_the_block_and_the_changed_figure(repo):
 def test_absent_optional_files_are_left_out(repo):
     update_readme(fake_run(repo), repo / "README.md", repo / "docs")
     new = block(repo / "README.md")
-    for absent in ("Fit vs generalisation", "Data scaling", "data_scaling", "dataset_stats"):
+    for absent in ("Fit vs generalisation", "Training seeds", "seeds.png", "Data scaling", "data_scaling", "dataset_stats"):
         assert absent not in new, absent
     # no placeholder either: the one heading is the main table's, the two images the run's
     assert [line for line in new.splitlines() if line.startswith("#")] == ["### Part assembly results (Table 2)"]
@@ -118,11 +121,14 @@ def test_optional_tables_and_figures_are_shown_when_the_run_has_them(repo):
     update_readme(results, repo / "README.md", repo / "docs")
     new = block(repo / "README.md")
     assert "### Fit vs generalisation" in new and "| assemblydyno | 74.3 | 6.1 |" in new
+    seeds = new[new.index("### Training seeds"):new.index("### Data scaling")]
+    assert "| assemblydyno | 1 | 41.2 |" in seeds and "![Training seeds](docs/seeds.png)" in seeds
     scaling = new[new.index("### Data scaling"):]
     assert "| 48 | assemblydyno | gt_order | 11.1 | [7.0, 15.0] | 0.0 | 16.60 | 14.3 |" in scaling
     assert scaling.index("(docs/data_scaling.png)") < scaling.index("(docs/steps_pa_sr.png)")
     assert "(docs/dataset_stats.png)" in new
     assert (repo / "docs" / "data_scaling.png").read_bytes() == b"png of scaling"
+    assert (repo / "docs" / "seeds.png").read_bytes() == b"png of seeds"
 
 
 def test_links_are_relative_to_the_readme(tmp_path):

@@ -42,6 +42,24 @@ def test_one_ablation_builds_only_what_it_needs(tmp_path):
     assert "variants/wo_text/" not in done.stdout and "report_page" not in done.stdout
 
 
+def test_the_seeds_target_trains_each_other_seed_and_reuses_the_default_models(tmp_path):
+    done = snakemake("-n", "--cores", "2", "seeds", cwd=tmp_path, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    plan = done.stdout
+    for variant in ("assemblydyno", "wo_text", "wo_trajectory", "manualpa"):
+        for seed in (1, 2):
+            assert f"results/default/seeds/{variant}/seed{seed}/metrics_gt_order.parquet" in plan
+        assert f"results/default/metrics/{variant}/gt_order.parquet" in plan  # seed 0: the default run's
+    assert "seed0" not in plan and "variants/wo_lsr/" not in plan  # no retraining, no other variant
+
+
+def test_a_bad_seeds_section_fails_at_start(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("seeds:\n  train_seeds: [0, 1]\n")
+    done = snakemake("-n", "seeds", "--cores", "1", "--configfile", str(bad), cwd=tmp_path, timeout=300)
+    assert done.returncode != 0 and "seeds.train_seeds" in done.stdout + done.stderr
+
+
 def test_a_bad_config_key_fails_at_start_with_its_name(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("dataset:\n  n_points: -5\n")

@@ -8,9 +8,9 @@
 
 README_FILE = os.path.normpath(os.path.join(workflow.current_basedir, "..", "..", "README.md"))
 README_DOCS = os.path.join(os.path.dirname(README_FILE), "docs")
-# shown when the run has them; the data-scaling study is a target of its own
-README_OPTIONAL = [f"{RESULTS}/tables/fit_generalisation.md", f"{RESULTS}/tables/data_scaling.csv",
-                   f"{RESULTS}/figures/data_scaling.png"]
+# shown when the run has them; the seeds and data-scaling studies are targets of their own
+README_OPTIONAL = [f"{RESULTS}/tables/fit_generalisation.md", f"{RESULTS}/tables/seeds.md", f"{RESULTS}/figures/seeds.png",
+                   f"{RESULTS}/tables/data_scaling.csv", f"{RESULTS}/figures/data_scaling.png"]
 
 
 def readme_inputs(wildcards):

@@ -354,6 +354,17 @@ properties:
       steps: {type: integer, minimum: 1, default: 1500, description: "Optimiser steps of every model (train.steps), whatever its training set's size."}
       baselines: {type: array, items: {type: string}, default: [origin_identity, mean_pose], description: "Sanity-baseline variants drawn as reference lines (mean_pose averages the whole training split)."}
 
+  seeds:
+    type: object
+    default: {}
+    description: "The main comparison over training seeds (target `seeds`, not part of the default run): the trajectory models of `variants` trained again with each of `train_seeds` as the training's seed (initial weights, dropout, batch order, the points drawn per part), predicted on the test split with the default run's order model and inputs, simulated and evaluated in `setting`; the default run's own models count as the top-level seed's."
+    additionalProperties: false
+    properties:
+      train_seeds: {type: array, items: {type: integer, minimum: 0}, default: [1, 2], description: "Seeds trained beside the default run's models; the top-level seed is not one of them (those models are the default run's)."}
+      variants: {type: array, items: {type: string}, default: [assemblydyno, wo_text, wo_trajectory, manualpa], description: "Learned variants (rows of the variants table) trained with every seed."}
+      reference: {type: string, default: assemblydyno, description: "Variant the others are compared with, seed by seed (one of variants)."}
+      setting: {type: string, enum: [standard, gt_order], default: gt_order, description: "Setting predicted, simulated and evaluated (the variants table must simulate it)."}
+
   report:
     type: object
     default: {}

@@ -3,7 +3,7 @@
 Everything between the lines ``<!-- results:begin -->`` and ``<!-- results:end -->``
 is replaced by a block built from the run: its size (from the dataset tables),
 the main results table as the report wrote it (``tables/main.md``), the
-fit-vs-generalisation and data-scaling tables where the run has them, and the
+fit-vs-generalisation, training-seeds and data-scaling tables where the run has them, and the
 run's figures, copied into the docs folder so the README links files in the
 repository. Tables are read back, never recomputed, so the README shows what the
 report shows. An optional file that is absent is left out.
@@ -33,6 +33,8 @@ END = "<!-- results:end -->"
 # linked below the tables, in this order; data_scaling goes with its table
 README_FIGURES = ("steps_pa_sr", "translation_error", "dataset_stats")
 SCALING = "data_scaling"
+SEEDS = "seeds"  # the seeds study's table and figure (target `seeds`)
+STUDY_FIGURES = {SEEDS: ("Training seeds", "Each training seed of the main variants as a dot, their mean as a bar.")}
 SPLIT_ORDER = ("train", "val", "test")
 
 
@@ -54,7 +56,7 @@ def update_readme(results: str | Path, readme: str | Path, docs: str | Path, nam
     results, readme, docs = Path(results), Path(readme), Path(docs)
     text = readme.read_text() if readme.exists() else ""
     begin, end = marker_lines(text, readme)  # before any copying: a README without markers changes nothing
-    figures = [f for f in (*README_FIGURES, SCALING) if (results / "figures" / f"{f}.png").exists()]
+    figures = [f for f in (*README_FIGURES, SCALING, SEEDS) if (results / "figures" / f"{f}.png").exists()]
     changed = [p for f in figures if (p := _copy_if_changed(results / "figures" / f"{f}.png", docs / f"{f}.png"))]
     links = {f: Path(os.path.relpath(docs / f"{f}.png", readme.parent)).as_posix() for f in figures}
     block = results_block(results, links, name)
@@ -93,6 +95,11 @@ def results_block(results: Path, links: dict[str, str], name: str | None = None)
     fit = tables / "fit_generalisation.md"
     if fit.exists():
         parts.append(_table(fit, "fit_generalisation", "Fit vs generalisation"))
+    seeds = tables / f"{SEEDS}.md"
+    if seeds.exists():
+        parts.append(_table(seeds, SEEDS, "Training seeds"))
+        if SEEDS in links:
+            parts.append(_figure(SEEDS, links[SEEDS]))
     scaling_csv = tables / f"{SCALING}.csv"
     if scaling_csv.exists() or SCALING in links:
         parts.append("### Data scaling")
@@ -147,7 +154,7 @@ def _table(path: Path, stem: str, title: str | None = None) -> str:
 
 
 def _figure(stem: str, link: str) -> str:
-    title, caption = {**EXTRA_FIGURES, **FIGURES}.get(stem, (stem.replace("_", " ").capitalize(), ""))
+    title, caption = {**EXTRA_FIGURES, **FIGURES, **STUDY_FIGURES}.get(stem, (stem.replace("_", " ").capitalize(), ""))
     return f"![{title}]({link})" + (f"\n\n{caption}" if caption else "")
 
 

@@ -1,0 +1,135 @@
+"""Training seeds of the main comparison: how far a model's metrics move from one training to the next.
+
+One training per variant cannot tell a difference between two variants from the spread
+of the training itself. The seeds study (target ``seeds``) trains the variants of the
+main comparison again with other seeds and scores every model in one setting:
+
+* ``seed_table``: one row per (variant, seed): static PA (with its bootstrap interval over
+  assemblies), SR and SCD, and simulated PA and SR where the setting was simulated;
+* ``seed_summary``: per variant the mean and the sample standard deviation over its seeds,
+  and against a reference variant the paired differences (same seed, same test
+  assemblies): their mean and in how many seeds the reference is ahead;
+* ``seeds_markdown`` and ``seeds_figure``: the two for people.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .generalisation import summarise
+
+SIMULATED = ("sim_pa", "sim_sr")
+COMPARED = ("pa", "sim_pa", "sim_sr")  # the metrics the summary and the figure show
+
+
+def _aggregate(metrics: pd.DataFrame, setting: str, name: str) -> float:
+    """An aggregate row (no assembly, part, step, k or category) of `metrics`, NaN when absent."""
+    m = metrics[(metrics.setting == setting) & (metrics.metric == name)]
+    m = m[m.assembly_id.isna() & m.part_id.isna() & m.step.isna() & m.k.isna() & m.category.isna()]
+    return float(m.value.iloc[0]) if len(m) else float("nan")
+
+
+def seed_table(runs: list[tuple[int, str, pd.DataFrame]], setting: str = "gt_order", **kw) -> pd.DataFrame:
+    """``runs``: (seed, variant, METRICS of its test predictions) -> one row per run, sorted by
+    variant (in the order first given) and seed."""
+    rows = []
+    for seed, variant, metrics in runs:
+        row = {"variant": variant, "seed": seed, "setting": setting, **summarise(metrics, setting, **kw)}
+        row.update({name: _aggregate(metrics, setting, name) for name in SIMULATED})
+        row["n_sim_assemblies"] = _aggregate(metrics, setting, "n_sim_assemblies")
+        rows.append(row)
+    table = pd.DataFrame(rows)
+    if table.duplicated(["variant", "seed"]).any():
+        twice = table[table.duplicated(["variant", "seed"], keep=False)][["variant", "seed"]].drop_duplicates()
+        raise ValueError(f"a (variant, seed) is given twice: {twice.to_dict('records')}")
+    order = {v: i for i, v in enumerate(dict.fromkeys(table.variant))}
+    return table.sort_values(["variant", "seed"], key=lambda c: c.map(order) if c.name == "variant" else c,
+                             ignore_index=True)
+
+
+def seed_summary(table: pd.DataFrame, reference: str) -> pd.DataFrame:
+    """Per variant: seeds, mean and sample standard deviation (ddof 1; NaN for one seed) of each
+    compared metric, and for every variant but `reference` the paired difference reference -
+    variant over the seeds both have: its mean (``<m>_gap``) and the seeds where the
+    reference is ahead (``<m>_ahead``, ties not counted) of ``<m>_paired`` seeds."""
+    if reference not in set(table.variant):
+        raise ValueError(f"the reference variant {reference!r} has no runs; the runs are of {sorted(set(table.variant))}")
+    ref = table[table.variant == reference].set_index("seed")
+    rows = []
+    for variant, runs in table.groupby("variant", sort=False):
+        row = {"variant": variant, "n_seeds": len(runs), "seeds": " ".join(str(s) for s in runs.seed)}
+        for m in COMPARED:
+            values = runs[m].to_numpy(dtype=float)
+            row[f"{m}_mean"] = float(np.mean(values))
+            row[f"{m}_sd"] = float(np.std(values, ddof=1)) if len(values) > 1 else float("nan")
+            if variant != reference:
+                both = runs.set_index("seed")[m].align(ref[m], join="inner")
+                gap = (both[1] - both[0]).to_numpy(dtype=float)
+                row[f"{m}_gap"] = float(np.mean(gap)) if len(gap) else float("nan")
+                row[f"{m}_ahead"] = int(np.sum(gap > 0))
+                row[f"{m}_paired"] = len(gap)
+        rows.append(row)
+    summary = pd.DataFrame(rows)
+    counts = [c for c in summary.columns if c.endswith(("_ahead", "_paired"))]
+    return summary.astype({c: "Int64" for c in counts})  # counts stay integers beside the reference's blanks
+
+
+def _pct(value: float) -> str:
+    return f"{100 * value:.1f}" if np.isfinite(value) else "-"
+
+
+def seeds_markdown(table: pd.DataFrame, summary: pd.DataFrame, reference: str, level: float = 0.95) -> str:
+    """The per-seed table, then the summary with the paired differences against `reference`."""
+    lines = [f"| Model | seed | PA (%) [{level:.0%} CI] | SR (%) | SCD (1e-3) | sim PA (%) | sim SR (%) |",
+             "|---|---|---|---|---|---|---|"]
+    for r in table.itertuples():
+        lines.append(f"| {r.variant} | {r.seed} | {_pct(r.pa)} [{_pct(r.pa_lo)}, {_pct(r.pa_hi)}] | {_pct(r.sr)} | "
+                     f"{1e3 * r.scd:.2f} | {_pct(r.sim_pa)} | {_pct(r.sim_sr)} |")
+    names = {"pa": "PA", "sim_pa": "sim PA", "sim_sr": "sim SR"}
+    lines += ["", "| Model | seeds | " + " | ".join(f"{names[m]} mean +- sd (%)" for m in COMPARED) + " | "
+              + " | ".join(f"{reference} - model, {names[m]} (seeds ahead)" for m in COMPARED) + " |",
+              "|---|---|" + "---|" * (2 * len(COMPARED))]
+    for r in summary.to_dict("records"):
+        spread = [f"{_pct(r[f'{m}_mean'])} +- {_pct(r[f'{m}_sd'])}" for m in COMPARED]
+        if r["variant"] == reference:
+            gaps = ["(reference)"] * len(COMPARED)
+        else:
+            gaps = [f"{100 * r[f'{m}_gap']:+.1f} ({r[f'{m}_ahead']} of {r[f'{m}_paired']})"
+                    if np.isfinite(r[f"{m}_gap"]) else "-" for m in COMPARED]
+        lines.append(f"| {r['variant']} | {r['seeds']} | " + " | ".join(spread) + " | " + " | ".join(gaps) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def seeds_figure(table: pd.DataFrame, path_stem: Path) -> list[Path]:
+    """One panel per compared metric: each seed's value as a dot, the mean as a bar, per variant.
+    Writes <stem>.png and .pdf."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    variants = list(dict.fromkeys(table.variant))
+    titles = {"pa": "static PA (%)", "sim_pa": "simulated PA (%)", "sim_sr": "simulated SR (%)"}
+    fig, axes = plt.subplots(1, len(COMPARED), figsize=(3.2 * len(COMPARED), 3.2), sharey=False)
+    for ax, m in zip(axes, COMPARED):
+        for i, variant in enumerate(variants):
+            values = 100 * table[table.variant == variant][m].to_numpy(dtype=float)
+            if not np.isfinite(values).any():
+                continue
+            ax.bar(i, np.nanmean(values), color=f"C{i}", alpha=0.35, width=0.6)
+            jitter = np.linspace(-0.12, 0.12, len(values)) if len(values) > 1 else np.zeros(1)
+            ax.scatter(i + jitter, values, color=f"C{i}", s=18, zorder=3)
+        ax.set_xticks(range(len(variants)), variants, rotation=30, ha="right", fontsize=8)
+        ax.set_title(titles[m], fontsize=9)
+        ax.grid(axis="y", alpha=0.3)
+    fig.suptitle(f"one dot per training seed ({table.setting.iloc[0]} setting, test split); bar: mean", fontsize=9)
+    fig.tight_layout()
+    out = [path_stem.with_suffix(".png"), path_stem.with_suffix(".pdf")]
+    path_stem.parent.mkdir(parents=True, exist_ok=True)
+    for p in out:
+        fig.savefig(p, dpi=150)
+    plt.close(fig)
+    return out

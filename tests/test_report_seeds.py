@@ -1,0 +1,76 @@
+"""The seeds study's tables from hand-made METRICS tables: per-seed rows, means, spreads and
+paired differences worked out by hand."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from assemblybench.report.seeds import seed_summary, seed_table, seeds_figure, seeds_markdown
+
+
+def metrics(variant, pa_per_assembly, sim_pa=None, sim_sr=None, setting="gt_order"):
+    """A METRICS-shaped frame: aggregate pa/sr/scd (and sim) rows and per-assembly pa rows."""
+    agg = [("pa", float(np.mean(pa_per_assembly))), ("sr", 0.0), ("scd", 0.01)]
+    if sim_pa is not None:
+        agg += [("sim_pa", sim_pa), ("sim_sr", sim_sr), ("n_sim_assemblies", 2.0)]
+    rows = [dict(variant=variant, setting=setting, metric=m, value=v, assembly_id=None, part_id=None, step=None, k=None,
+                 category=None) for m, v in agg]
+    rows += [dict(variant=variant, setting=setting, metric="pa", value=float(v), assembly_id=f"a{i}", part_id=None,
+                  step=None, k=None, category=None) for i, v in enumerate(pa_per_assembly)]
+    return pd.DataFrame(rows)
+
+
+def runs():
+    # full: PA 0.5 / 0.4 / 0.6, sim SR 0.5 / 0 / 0.5; ablation: PA 0.45 / 0.5 / 0.35, sim SR 0 / 0 / 0.5
+    return [(0, "full", metrics("full", [0.4, 0.6], 0.3, 0.5)), (1, "full", metrics("full", [0.4, 0.4], 0.2, 0.0)),
+            (2, "full", metrics("full", [0.6, 0.6], 0.4, 0.5)),
+            (2, "ablation", metrics("ablation", [0.3, 0.4], 0.1, 0.5)),
+            (0, "ablation", metrics("ablation", [0.45, 0.45], 0.1, 0.0)),
+            (1, "ablation", metrics("ablation", [0.5, 0.5], 0.3, 0.0))]
+
+
+def test_one_row_per_run_in_the_given_variant_order_and_by_seed():
+    table = seed_table(runs(), n_resamples=50)
+    assert list(zip(table.variant, table.seed)) == [("full", 0), ("full", 1), ("full", 2), ("ablation", 0),
+                                                     ("ablation", 1), ("ablation", 2)]
+    assert table.pa.tolist() == pytest.approx([0.5, 0.4, 0.6, 0.45, 0.5, 0.35])
+    assert table.sim_sr.tolist() == pytest.approx([0.5, 0.0, 0.5, 0.0, 0.0, 0.5])
+    assert (table.n_sim_assemblies == 2).all() and (table.n_assemblies == 2).all()
+
+
+def test_summary_means_spreads_and_paired_gaps():
+    summary = seed_summary(seed_table(runs(), n_resamples=50), "full").set_index("variant")
+    full, ablation = summary.loc["full"], summary.loc["ablation"]
+    assert full.n_seeds == 3 and full.seeds == "0 1 2"
+    assert full.pa_mean == pytest.approx(0.5) and full.pa_sd == pytest.approx(0.1)  # sqrt((0.01 + 0.01) / 2)
+    assert ablation.pa_mean == pytest.approx(0.4333333) and ablation.pa_sd == pytest.approx(0.0763763)
+    # full - ablation per seed: PA +0.05, -0.10, +0.25; sim SR +0.5, 0, 0; sim PA +0.2, -0.1, +0.3
+    assert ablation.pa_gap == pytest.approx(0.0666667) and ablation.pa_ahead == 2 and ablation.pa_paired == 3
+    assert ablation.sim_sr_gap == pytest.approx(0.1666667) and ablation.sim_sr_ahead == 1  # ties are not ahead
+    assert ablation.sim_pa_gap == pytest.approx(0.1333333) and ablation.sim_pa_ahead == 2
+    assert np.isnan(full.get("pa_gap", np.nan))  # the reference is not compared with itself
+
+
+def test_markdown_and_figure(tmp_path):
+    table = seed_table(runs(), n_resamples=50)
+    text = seeds_markdown(table, seed_summary(table, "full"), "full")
+    assert "| full | 1 | 40.0 [40.0, 40.0] | 0.0 | 10.00 | 20.0 | 0.0 |" in text
+    assert "| full | 0 1 2 | 50.0 +- 10.0 | 30.0 +- 10.0 | 33.3 +- 28.9 | (reference) |" in text
+    assert "| ablation | 0 1 2 | 43.3 +- 7.6 | 16.7 +- 11.5 | 16.7 +- 28.9 | +6.7 (2 of 3) | +13.3 (2 of 3) | +16.7 (1 of 3) |" in text
+    files = seeds_figure(table, tmp_path / "figures" / "seeds")
+    assert all(f.stat().st_size > 1000 for f in files)
+
+
+def test_a_static_only_run_has_no_simulated_metrics():
+    table = seed_table([(0, "full", metrics("full", [1.0])), (1, "full", metrics("full", [0.0]))], n_resamples=20)
+    assert table.sim_pa.isna().all()
+    summary = seed_summary(table, "full")
+    assert summary.pa_mean.iloc[0] == pytest.approx(0.5) and np.isnan(summary.sim_pa_mean.iloc[0])
+    assert "| full | 0 1 | 50.0 +- 70.7 | - +- - |" in seeds_markdown(table, summary, "full")
+
+
+def test_bad_runs_are_errors_naming_what_is_wrong():
+    with pytest.raises(ValueError, match="given twice"):
+        seed_table([(0, "full", metrics("full", [1.0])), (0, "full", metrics("full", [0.5]))], n_resamples=20)
+    with pytest.raises(ValueError, match="reference variant 'other' has no runs"):
+        seed_summary(seed_table(runs(), n_resamples=20), "other")
