@@ -74,3 +74,26 @@ def test_bad_runs_are_errors_naming_what_is_wrong():
         seed_table([(0, "full", metrics("full", [1.0])), (0, "full", metrics("full", [0.5]))], n_resamples=20)
     with pytest.raises(ValueError, match="reference variant 'other' has no runs"):
         seed_summary(seed_table(runs(), n_resamples=20), "other")
+
+
+def test_the_seeds_table_command_writes_tables_and_figure(tmp_path):
+    from assemblybench.cli import main
+    from assemblybench.io import schema
+
+    args = []
+    for seed, variant, frame in runs():
+        path = tmp_path / f"{variant}_{seed}.parquet"
+        frame = frame.assign(step=frame.step.astype("Int32"), k=frame.k.astype("Int32"))
+        schema.write_table(frame, path, schema.METRICS)
+        args.append(f"{seed}:{variant}={path}")
+    out = tmp_path / "tables"
+    main(["seeds-table", "--run", *args, "--reference", "full", "--out-md", str(out / "seeds.md"),
+          "--out-csv", str(out / "seeds.csv"), "--figure", str(tmp_path / "figures" / "seeds"),
+          "--config", '{"seed": 0, "metrics": {"bootstrap_resamples": 20}}'])
+    assert "on 2 assemblies, simulated metrics on a seeded 2 of them" in (out / "seeds.md").read_text()
+    assert pd.read_csv(out / "seeds.csv").shape[0] == 6
+    assert pd.read_csv(out / "seeds_summary.csv").set_index("variant").loc["ablation", "pa_ahead"] == 2
+    assert (tmp_path / "figures" / "seeds.png").exists()
+    with pytest.raises(ValueError, match="SEED:VARIANT=PATH"):
+        main(["seeds-table", "--run", f"x:full={tmp_path / 'full_0.parquet'}", "--reference", "full", "--out-md",
+              str(out / "a.md"), "--out-csv", str(out / "a.csv"), "--figure", str(tmp_path / "a"), "--config", "{}"])
