@@ -193,4 +193,5 @@ def test_two_gloo_processes_train_the_weights_of_one(tmp_path, accumulation):
     c2 = schema.read_table(tmp_path / "two" / "trajectory_curve.parquet", schema.TRAINING_CURVE)
     assert len(c1) == len(c2) > 0
     assert list(c1.component) == list(c2.component)
-    assert np.allclose(c1.value, c2.value, rtol=1e-5)
+    # losses are sums whose order differs between one process and two: rounding, not a different training
+    assert np.allclose(c1.value, c2.value, rtol=1e-4)

@@ -9,19 +9,19 @@ SEEDS = config["seeds"]
 BASE_SEED = int(config["seed"])
 
 
-def _check_seeds():
-    """A bad seeds section fails when the workflow is parsed, naming the key."""
+def seeds_problem():
+    """What is wrong with the seeds section for this variants table, or None. Checked when the
+    target is planned, not when the workflow is parsed: a config whose table lacks these
+    variants (a test or smoke config) runs everything else."""
     unknown = [v for v in SEEDS["variants"] if v not in VARIANTS or not VARIANTS[v].learned]
     if unknown:
-        raise ValueError(f"config seeds.variants: {unknown} are not learned variants of {VARIANTS_FILE}")
+        return f"config seeds.variants: {unknown} are not learned variants of {VARIANTS_FILE}"
     if SEEDS["reference"] not in SEEDS["variants"]:
-        raise ValueError(f"config seeds.reference: {SEEDS['reference']!r} is not one of seeds.variants {SEEDS['variants']}")
+        return f"config seeds.reference: {SEEDS['reference']!r} is not one of seeds.variants {SEEDS['variants']}"
     if BASE_SEED in SEEDS["train_seeds"] or len(set(SEEDS["train_seeds"])) != len(SEEDS["train_seeds"]):
-        raise ValueError(f"config seeds.train_seeds {SEEDS['train_seeds']}: give each seed once and leave out the "
-                         f"top-level seed ({BASE_SEED}), whose models are the default run's")
-
-
-_check_seeds()
+        return (f"config seeds.train_seeds {SEEDS['train_seeds']}: give each seed once and leave out the "
+                f"top-level seed ({BASE_SEED}), whose models are the default run's")
+    return None
 
 
 wildcard_constraints:
@@ -150,9 +150,16 @@ def seed_metrics(variant, seed):
 SEED_RUNS = [(s, v) for v in SEEDS["variants"] for s in [BASE_SEED, *SEEDS["train_seeds"]]]
 
 
+def seeds_table_inputs(wildcards):
+    problem = seeds_problem()
+    if problem:
+        raise ValueError(problem)
+    return [seed_metrics(v, s) for s, v in SEED_RUNS]
+
+
 rule seeds_table:
     input:
-        runs=[seed_metrics(v, s) for s, v in SEED_RUNS],
+        runs=seeds_table_inputs,
     output:
         md=f"{RESULTS}/tables/seeds.md",
         csv=f"{RESULTS}/tables/seeds.csv",
