@@ -109,6 +109,13 @@ def scaling_figure(table: pd.DataFrame, baselines: dict[str, float], path_stem: 
         ax.grid(alpha=0.3)
     ax_pa.legend(fontsize=7)
     fig.tight_layout()
+    return write_figure(fig, path_stem)
+
+
+def write_figure(fig, path_stem: Path) -> list[Path]:
+    """<stem>.png (150 dpi) and <stem>.pdf of `fig`, which is then closed."""
+    import matplotlib.pyplot as plt
+
     out = [path_stem.with_suffix(".png"), path_stem.with_suffix(".pdf")]
     path_stem.parent.mkdir(parents=True, exist_ok=True)
     for p in out:

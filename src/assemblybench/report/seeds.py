@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .generalisation import summarise
+from .generalisation import summarise, write_figure
 
 SIMULATED = ("sim_pa", "sim_sr")
 COMPARED = ("pa", "sim_pa", "sim_sr")  # the metrics the summary and the figure show
@@ -127,9 +127,4 @@ def seeds_figure(table: pd.DataFrame, path_stem: Path) -> list[Path]:
         ax.grid(axis="y", alpha=0.3)
     fig.suptitle(f"one dot per training seed ({table.setting.iloc[0]} setting, test split); bar: mean", fontsize=9)
     fig.tight_layout()
-    out = [path_stem.with_suffix(".png"), path_stem.with_suffix(".pdf")]
-    path_stem.parent.mkdir(parents=True, exist_ok=True)
-    for p in out:
-        fig.savefig(p, dpi=150)
-    plt.close(fig)
-    return out
+    return write_figure(fig, path_stem)

@@ -26,6 +26,17 @@ def _pairs(items: list[str], what: str) -> list[tuple[str, str]]:
     return out
 
 
+def _numbered_runs(items: list[str], number: str) -> list[tuple[int, str, pd.DataFrame]]:
+    """--run items NUMBER:VARIANT=METRICS (NUMBER a training size or a seed) -> (number, variant, METRICS)."""
+    runs = []
+    for key, path in _pairs(items, "run"):
+        n, sep, variant = key.partition(":")
+        if not sep or not variant or not n.isdigit():
+            raise ValueError(f"--run: expected {number}:VARIANT=PATH, got {key!r}")
+        runs.append((int(n), variant, _metrics(path)))
+    return runs
+
+
 def _metrics(path: str) -> pd.DataFrame:
     return schema.read_table(path, schema.METRICS)
 
@@ -56,13 +67,7 @@ def run_fit_table(args) -> None:
 def run_scaling_table(args) -> None:
     log_to(args.log)
     kw = _stats_kw(load_config(args.config))
-    runs = []
-    for key, path in _pairs(args.run, "run"):
-        n, sep, variant = key.partition(":")
-        if not sep or not n.isdigit():
-            raise ValueError(f"--run: expected N:VARIANT=PATH, got {key!r}")
-        runs.append((int(n), variant, _metrics(path)))
-    table = scaling_table(runs, **kw)
+    table = scaling_table(_numbered_runs(args.run, "N"), **kw)
     baselines = {name: summarise(_metrics(p), **kw)["pa"] for name, p in _pairs(args.baseline or [], "baseline")}
     for name, pa in baselines.items():
         table[f"pa_{name}"] = pa  # the no-model reference each row should beat

@@ -9,7 +9,7 @@ from pathlib import Path
 from ..config import load_config
 from ..logs import log_to
 from ..report.seeds import seed_summary, seed_table, seeds_figure, seeds_markdown
-from .generalisation import _metrics, _pairs, _stats_kw
+from .generalisation import _numbered_runs, _stats_kw
 
 log = logging.getLogger(__name__)
 
@@ -17,13 +17,7 @@ log = logging.getLogger(__name__)
 def run_seeds_table(args) -> None:
     log_to(args.log)
     kw = _stats_kw(load_config(args.config))
-    runs = []
-    for key, path in _pairs(args.run, "run"):
-        seed, sep, variant = key.partition(":")
-        if not sep or not variant or not seed.isdigit():
-            raise ValueError(f"--run: expected SEED:VARIANT=PATH, got {key!r}")
-        runs.append((int(seed), variant, _metrics(path)))
-    table = seed_table(runs, args.setting, **kw)
+    table = seed_table(_numbered_runs(args.run, "SEED"), args.setting, **kw)
     summary = seed_summary(table, args.reference)
     Path(args.out_csv).parent.mkdir(parents=True, exist_ok=True)
     table.to_csv(args.out_csv, index=False)
