@@ -105,6 +105,7 @@ seeds:                # the main comparison over training seeds (`snakemake --co
   variants: [assemblydyno, wo_text, wo_trajectory, manualpa]
   reference: assemblydyno
   setting: gt_order
+  sim_assemblies: null  # null: the default run's seeded 8 (seed 0 reuses its metrics); 0 simulates all 60 test assemblies per model (README)
 
 report:
   qualitative_variant: assemblydyno

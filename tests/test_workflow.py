@@ -53,6 +53,20 @@ def test_the_seeds_target_trains_each_other_seed_and_reuses_the_default_models(t
     assert "seed0" not in plan and "variants/wo_lsr/" not in plan  # no retraining, no other variant
 
 
+def test_seeds_on_their_own_sim_subset_simulate_the_default_models_too(tmp_path):
+    own = tmp_path / "all_simulated.yaml"
+    own.write_text("seeds:\n  sim_assemblies: 0\n")
+    done = snakemake("-n", "-p", "--cores", "2", "seeds", "--configfile", str(own), cwd=tmp_path, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    commands = [line.split("assemblybench ", 1)[1] for line in done.stdout.splitlines() if "assemblybench " in line]
+    seed0_sims = [c for c in commands if c.startswith("simulate ") and "/seed0/" in c]
+    assert len(seed0_sims) == 4  # one per variant, from the default run's predictions, on every test assembly
+    for command in seed0_sims:
+        assert "results/default/variants/" in command and '"max_assemblies": 0' in command
+    assert not any(c.startswith("train ") and "/seed0" in c for c in commands)
+    assert "results/default/seeds/assemblydyno/seed0/metrics_gt_order.parquet" in done.stdout
+
+
 def test_a_bad_seeds_section_fails_at_start(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("seeds:\n  train_seeds: [0, 1]\n")

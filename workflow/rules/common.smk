@@ -85,16 +85,18 @@ def is_simulated(variant, setting):
 SIM_SUBSET_KEYS = ("split", "max_assemblies")
 
 
-def stage_config(*sections, sim_subset=False):
+def stage_config(*sections, sim_subset=False, sim=None):
     """The seed and the named config sections, as the JSON a stage's --config takes.
 
     sim_subset: also the sim keys of SIM_SUBSET_KEYS, for a stage that must know which
     assemblies were simulated; only those keys, so a simulator setting reaches it
     through its rollouts alone.
+    sim: the sim section to use instead of the config's (a study that simulates another subset).
     """
-    out = {"seed": config["seed"], **{s: config.get(s, {}) for s in sections}}
+    sections_of = {**config, "sim": config.get("sim", {}) if sim is None else sim}
+    out = {"seed": config["seed"], **{s: sections_of.get(s, {}) for s in sections}}
     if sim_subset:
-        out["sim"] = {k: v for k, v in config.get("sim", {}).items() if k in SIM_SUBSET_KEYS}
+        out["sim"] = {k: v for k, v in sections_of["sim"].items() if k in SIM_SUBSET_KEYS}
     return json.dumps(out, sort_keys=True)
 
 

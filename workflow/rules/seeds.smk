@@ -4,9 +4,13 @@
 # are the top-level seed's. A seed changes every random draw of the training (the train stage's
 # top-level seed); prediction and evaluation keep the default's seed, so every model sees the
 # same test inputs, and the order model is the default run's (the GT-order setting ignores it).
+# With seeds.sim_assemblies other than sim.max_assemblies, every seed (the top-level one too,
+# from the default run's predictions) is simulated and evaluated on that subset in seeds/.
 
 SEEDS = config["seeds"]
 BASE_SEED = int(config["seed"])
+SEEDS_OWN_SIM = SEEDS.get("sim_assemblies") is not None and SEEDS["sim_assemblies"] != config["sim"]["max_assemblies"]
+SEEDS_SIM = {**config["sim"], "max_assemblies": SEEDS["sim_assemblies"]} if SEEDS_OWN_SIM else config["sim"]
 
 
 def seeds_problem():
@@ -26,6 +30,13 @@ def seeds_problem():
 
 wildcard_constraints:
     train_seed=r"\d+",
+
+
+def seed_predictions(wildcards):
+    """The predictions of one (variant, seed): the default run's for the top-level seed."""
+    if int(wildcards.train_seed) == BASE_SEED:
+        return f"{RESULTS}/variants/{wildcards.variant}/predictions.parquet"
+    return f"{RESULTS}/seeds/{wildcards.variant}/seed{wildcards.train_seed}/predictions.parquet"
 
 
 def seed_train_config(wildcards):
@@ -92,7 +103,7 @@ rule seeds_predict:
 rule seeds_simulate:
     input:
         DATASET_TABLES,
-        predictions=f"{RESULTS}/seeds/{{variant}}/seed{{train_seed}}/predictions.parquet",
+        predictions=seed_predictions,
     output:
         f"{RESULTS}/seeds/{{variant}}/seed{{train_seed}}/rollouts_{{setting}}.parquet",
     log:
@@ -100,7 +111,7 @@ rule seeds_simulate:
     benchmark:
         f"{BENCH}/seeds_simulate/{{variant}}_seed{{train_seed}}_{{setting}}.tsv"
     params:
-        config=stage_config("sim"),
+        config=stage_config("sim", sim=SEEDS_SIM),
         code=stage_digest("simulate"),
         dataset=DATASET,
     threads: config["sim"]["workers"]
@@ -112,7 +123,7 @@ rule seeds_simulate:
 def seeds_evaluate_inputs(wildcards):
     """Predictions, and the rollouts where the variants table simulates this setting."""
     folder = f"{RESULTS}/seeds/{wildcards.variant}/seed{wildcards.train_seed}"
-    inputs = {"predictions": f"{folder}/predictions.parquet"}
+    inputs = {"predictions": seed_predictions(wildcards)}
     if is_simulated(wildcards.variant, wildcards.setting):
         inputs["rollouts"] = f"{folder}/rollouts_{wildcards.setting}.parquet"
     return inputs
@@ -130,7 +141,7 @@ rule seeds_evaluate:
     benchmark:
         f"{BENCH}/seeds_evaluate/{{variant}}_seed{{train_seed}}_{{setting}}.tsv"
     params:
-        config=stage_config("metrics", sim_subset=True),
+        config=stage_config("metrics", sim_subset=True, sim=SEEDS_SIM),
         code=stage_digest("evaluate"),
         dataset=DATASET,
         rollouts=lambda wildcards, input: ["--rollouts", input.rollouts] if hasattr(input, "rollouts") else [],
@@ -141,8 +152,9 @@ rule seeds_evaluate:
 
 
 def seed_metrics(variant, seed):
-    """The METRICS table of one (variant, seed): the default run's for the top-level seed."""
-    if seed == BASE_SEED:
+    """The METRICS table of one (variant, seed): the default run's for the top-level seed, unless
+    the study simulates its own subset."""
+    if seed == BASE_SEED and not SEEDS_OWN_SIM:
         return f"{RESULTS}/metrics/{variant}/{SEEDS['setting']}.parquet"
     return f"{RESULTS}/seeds/{variant}/seed{seed}/metrics_{SEEDS['setting']}.parquet"
 

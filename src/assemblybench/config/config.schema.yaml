@@ -364,6 +364,7 @@ properties:
       variants: {type: array, items: {type: string}, default: [assemblydyno, wo_text, wo_trajectory, manualpa], description: "Learned variants (rows of the variants table) trained with every seed."}
       reference: {type: string, default: assemblydyno, description: "Variant the others are compared with, seed by seed (one of variants)."}
       setting: {type: string, enum: [standard, gt_order], default: gt_order, description: "Setting predicted, simulated and evaluated (the variants table must simulate it)."}
+      sim_assemblies: {type: [integer, "null"], minimum: 0, default: null, description: "Test assemblies simulated per model, as sim.max_assemblies (0: all of them); null: the default run's subset, whose metrics then serve for the top-level seed. Another number simulates and evaluates every seed, the top-level one too, on that subset in the study's own folders."}
 
   report:
     type: object
