@@ -90,7 +90,7 @@ def test_the_seeds_table_command_writes_tables_and_figure(tmp_path):
     main(["seeds-table", "--run", *args, "--reference", "full", "--out-md", str(out / "seeds.md"),
           "--out-csv", str(out / "seeds.csv"), "--figure", str(tmp_path / "figures" / "seeds"),
           "--config", '{"seed": 0, "metrics": {"bootstrap_resamples": 20}}'])
-    assert "on 2 assemblies, simulated metrics on a seeded 2 of them" in (out / "seeds.md").read_text()
+    assert "on 2 assemblies, simulated metrics on all of them" in (out / "seeds.md").read_text()
     assert pd.read_csv(out / "seeds.csv").shape[0] == 6
     assert pd.read_csv(out / "seeds_summary.csv").set_index("variant").loc["ablation", "pa_ahead"] == 2
     assert (tmp_path / "figures" / "seeds.png").exists()

@@ -24,7 +24,12 @@ def run_seeds_table(args) -> None:
     summary.to_csv(Path(args.out_csv).with_name(Path(args.out_csv).stem + "_summary.csv"), index=False)
     n_test = int(table.n_assemblies.max())
     n_sim = table.n_sim_assemblies.max()
-    sim = f"simulated metrics on a seeded {int(n_sim)} of them" if n_sim == n_sim else "no simulated metrics"
+    if n_sim != n_sim:  # NaN: no run was simulated
+        sim = "no simulated metrics"
+    elif int(n_sim) == n_test:
+        sim = "simulated metrics on all of them"
+    else:
+        sim = f"simulated metrics on a seeded {int(n_sim)} of them"
     Path(args.out_md).write_text(
         f"Training seeds, {args.setting} setting, test split: static metrics on {n_test} assemblies, {sim}. "
         f"Every seed trains the trajectory model again (initial weights, dropout, batch order, the points drawn "
