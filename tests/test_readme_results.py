@@ -148,6 +148,21 @@ def test_missing_or_broken_markers_raise_naming_the_readme(repo, text):
     assert (repo / "README.md").read_text() == text and not (repo / "docs").exists()
 
 
+def test_the_run_s_per_rule_times_close_the_block_when_its_benchmarks_are_given(repo):
+    results = fake_run(repo)
+    benchmarks = repo / "benchmarks" / "default"
+    (benchmarks / "train_variant").mkdir(parents=True)
+    (benchmarks / "train_variant" / "assemblydyno.tsv").write_text(
+        "s\th:m:s\tmax_rss\tmax_vms\tmax_uss\tmax_pss\tio_in\tio_out\tmean_load\tcpu_time\n"
+        "416.2\t0:06:56\t3038.0\t1\t1\t1\t0\t0\t99\t410.0\n")
+    text = update_readme(results, repo / "README.md", repo / "docs", "default", benchmarks).block
+    assert "### Per-rule times" in text and "| `train_variant` | 1 | 416 | 416 | 410 | 3038 |" in text
+    assert text.index("### Per-rule times") > text.index("![")  # after the figures
+    assert "### Per-rule times" not in update_readme(results, repo / "README.md", repo / "docs", "default").block
+    with pytest.raises(FileNotFoundError, match="no benchmarks folder"):
+        update_readme(results, repo / "README.md", repo / "docs", "default", repo / "nowhere")
+
+
 def test_the_command_writes_the_readme_and_the_stamp_and_fails_without_markers(repo):
     results = fake_run(repo)
     stamp, log = results / "report" / "readme.stamp", repo / "readme.log"

@@ -33,12 +33,13 @@ rule readme_results:
     params:
         code=stage_digest("readme-results"),
         results=RESULTS,
+        benchmarks=BENCH,
         name=NAME,
         readme=README_FILE,
         docs=README_DOCS,
     shell:
         "assemblybench readme-results --results {params.results:q} --readme {params.readme:q} --docs {params.docs:q} "
-        "--name {params.name:q} --stamp {output:q} --log {log:q}"
+        "--name {params.name:q} --benchmarks {params.benchmarks:q} --stamp {output:q} --log {log:q}"
 
 
 rule readme:

@@ -3,9 +3,9 @@
 Everything between the lines ``<!-- results:begin -->`` and ``<!-- results:end -->``
 is replaced by a block built from the run: its size (from the dataset tables),
 the main results table as the report wrote it (``tables/main.md``), the
-fit-vs-generalisation, training-seeds and data-scaling tables where the run has them, and the
+fit-vs-generalisation, training-seeds and data-scaling tables where the run has them, the
 run's figures, copied into the docs folder so the README links files in the
-repository. Tables are read back, never recomputed, so the README shows what the
+repository, and the per-rule times of its benchmark files when given. Tables are read back, never recomputed, so the README shows what the
 report shows. An optional file that is absent is left out.
 
 Writing is idempotent: the README and a docs figure are only written when their
@@ -26,6 +26,7 @@ import pandas as pd
 from ..io import schema
 from .build import EXTRA_FIGURES, FIGURES, TABLES
 from .result_tables import sim_subset_note
+from .rule_times import rule_times
 from .tables import to_markdown
 
 BEGIN = "<!-- results:begin -->"
@@ -51,15 +52,17 @@ class ReadmeUpdate:
     changed: list[Path] = field(default_factory=list)
 
 
-def update_readme(results: str | Path, readme: str | Path, docs: str | Path, name: str | None = None) -> ReadmeUpdate:
-    """Replace the README's results block with one generated from `results`; copy its figures into `docs`."""
+def update_readme(results: str | Path, readme: str | Path, docs: str | Path, name: str | None = None,
+                  benchmarks: str | Path | None = None) -> ReadmeUpdate:
+    """Replace the README's results block with one generated from `results` (and the run's
+    `benchmarks` folder, if given); copy its figures into `docs`."""
     results, readme, docs = Path(results), Path(readme), Path(docs)
     text = readme.read_text() if readme.exists() else ""
     begin, end = marker_lines(text, readme)  # before any copying: a README without markers changes nothing
     figures = [f for f in (*README_FIGURES, SCALING, SEEDS) if (results / "figures" / f"{f}.png").exists()]
     changed = [p for f in figures if (p := _copy_if_changed(results / "figures" / f"{f}.png", docs / f"{f}.png"))]
     links = {f: Path(os.path.relpath(docs / f"{f}.png", readme.parent)).as_posix() for f in figures}
-    block = results_block(results, links, name)
+    block = results_block(results, links, name, benchmarks)
     lines = text.splitlines(keepends=True)
     new_text = "".join(lines[: begin + 1]) + block + "".join(lines[end:])
     if new_text != text:
@@ -83,8 +86,9 @@ def marker_lines(text: str, readme: Path) -> tuple[int, int]:
     return begin, end
 
 
-def results_block(results: Path, links: dict[str, str], name: str | None = None) -> str:
-    """The Markdown between the markers: run size, tables, figures."""
+def results_block(results: Path, links: dict[str, str], name: str | None = None,
+                  benchmarks: str | Path | None = None) -> str:
+    """The Markdown between the markers: run size, tables, figures, per-rule times."""
     tables = results / "tables"
     main = tables / "main.md"
     if not main.exists():
@@ -108,6 +112,8 @@ def results_block(results: Path, links: dict[str, str], name: str | None = None)
         if SCALING in links:
             parts.append(_figure(SCALING, links[SCALING]))
     parts += [_figure(f, links[f]) for f in README_FIGURES if f in links]
+    if benchmarks is not None:
+        parts.append(_rule_times(Path(benchmarks)))
     # blank lines around it, so a table never runs into the end marker
     return "\n" + "\n\n".join(p.strip("\n") for p in parts) + "\n\n"
 
@@ -151,6 +157,18 @@ def _table(path: Path, stem: str, title: str | None = None) -> str:
     if stem == "main" and csv.exists():  # the report's caption sentence on a simulated subset
         caption = " ".join(c for c in (caption, sim_subset_note(pd.read_csv(csv, dtype=str, keep_default_na=False))) if c)
     return f"{text}\n\n{caption}" if caption else text
+
+
+def _rule_times(benchmarks: Path) -> str:
+    if not benchmarks.is_dir():
+        raise FileNotFoundError(f"{benchmarks}: no benchmarks folder; run the workflow (it writes one file per job) "
+                                "or leave out --benchmarks")
+    table = rule_times(benchmarks)
+    shown = benchmarks.as_posix() if not benchmarks.is_absolute() else f"benchmarks/{benchmarks.name}"
+    return ("### Per-rule times\n\n" + to_markdown(table).rstrip() + "\n\n"
+            f"From the run's benchmark files (`{shown}`), jobs of the default target only: total adds up "
+            "the jobs' wall times, CPU their processor seconds over all cores a job used; peak memory is one job's "
+            "largest resident set.")
 
 
 def _figure(stem: str, link: str) -> str:

@@ -17,6 +17,7 @@ def register(subparsers) -> None:
     p.add_argument("--readme", default="README.md", help="README with the lines <!-- results:begin --> and <!-- results:end -->")
     p.add_argument("--docs", default="docs", help="folder the README's figures are copied into and linked from")
     p.add_argument("--name", help="config name shown in the README (default: the results folder's name)")
+    p.add_argument("--benchmarks", help="the run's benchmarks folder (benchmarks/<name>): adds its per-rule times")
     p.add_argument("--stamp", help="file to write the generated block to, for the workflow")
     p.add_argument("--log", help="log file")
     p.set_defaults(func=run_readme)
@@ -25,7 +26,7 @@ def register(subparsers) -> None:
 def run_readme(args) -> int:
     log_to(args.log)
     try:
-        update = update_readme(args.results, args.readme, args.docs, args.name)
+        update = update_readme(args.results, args.readme, args.docs, args.name, args.benchmarks)
     except MarkersMissing as error:
         log.error("%s", error)
         return 2
