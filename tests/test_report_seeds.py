@@ -49,6 +49,8 @@ def test_summary_means_spreads_and_paired_gaps():
     assert ablation.sim_sr_gap == pytest.approx(0.1666667) and ablation.sim_sr_ahead == 1  # ties are not ahead
     assert ablation.sim_pa_gap == pytest.approx(0.1333333) and ablation.sim_pa_ahead == 2
     assert np.isnan(full.get("pa_gap", np.nan))  # the reference is not compared with itself
+    # sim SR 0.5 / 0 / 0.5 of 2 simulated assemblies each: 1 + 0 + 1 successes of 6
+    assert (full.sim_successes, full.sim_assemblies) == (2, 6) and (ablation.sim_successes, ablation.sim_assemblies) == (1, 6)
 
 
 def test_markdown_and_figure(tmp_path):
@@ -56,6 +58,7 @@ def test_markdown_and_figure(tmp_path):
     text = seeds_markdown(table, seed_summary(table, "full"), "full")
     assert "| full | 1 | 40.0 [40.0, 40.0] | 0.0 | 10.00 | 20.0 | 0.0 |" in text
     assert "| full | 0 1 2 | 50.0 +- 10.0 | 30.0 +- 10.0 | 33.3 +- 28.9 | (reference) |" in text
+    assert "| (reference) | (reference) | 2 of 6 |" in text and "| +16.7 (1 of 3) | 1 of 6 |" in text
     assert "| ablation | 0 1 2 | 43.3 +- 7.6 | 16.7 +- 11.5 | 16.7 +- 28.9 | +6.7 (2 of 3) | +13.3 (2 of 3) | +16.7 (1 of 3) |" in text
     files = seeds_figure(table, tmp_path / "figures" / "seeds")
     assert all(f.stat().st_size > 1000 for f in files)

@@ -7,8 +7,10 @@ main comparison again with other seeds and scores every model in one setting:
 * ``seed_table``: one row per (variant, seed): static PA (with its bootstrap interval over
   assemblies), SR and SCD, and simulated PA and SR where the setting was simulated;
 * ``seed_summary``: per variant the mean and the sample standard deviation over its seeds,
-  and against a reference variant the paired differences (same seed, same test
-  assemblies): their mean and in how many seeds the reference is ahead;
+  the simulated successes pooled over the seeds (k of n simulated assemblies: at a few
+  successes a count says more than a mean and sd of percentages), and against a reference
+  variant the paired differences (same seed, same test assemblies): their mean and in how
+  many seeds the reference is ahead;
 * ``seeds_markdown`` and ``seeds_figure``: the two for people.
 """
 
@@ -40,6 +42,8 @@ def seed_table(runs: list[tuple[int, str, pd.DataFrame]], setting: str = "gt_ord
         row = {"variant": variant, "seed": seed, "setting": setting, **summarise(metrics, setting, **kw)}
         row.update({name: _aggregate(metrics, setting, name) for name in SIMULATED})
         row["n_sim_assemblies"] = _aggregate(metrics, setting, "n_sim_assemblies")
+        # sim SR is the share of simulated assemblies with every part in place: a whole count
+        row["sim_successes"] = float(np.rint(row["sim_sr"] * row["n_sim_assemblies"]))
         rows.append(row)
     table = pd.DataFrame(rows)
     if table.duplicated(["variant", "seed"]).any():
@@ -60,7 +64,8 @@ def seed_summary(table: pd.DataFrame, reference: str) -> pd.DataFrame:
     ref = table[table.variant == reference].set_index("seed")
     rows = []
     for variant, runs in table.groupby("variant", sort=False):
-        row = {"variant": variant, "n_seeds": len(runs), "seeds": " ".join(str(s) for s in runs.seed)}
+        row = {"variant": variant, "n_seeds": len(runs), "seeds": " ".join(str(s) for s in runs.seed),
+               "sim_successes": runs.sim_successes.sum(min_count=1), "sim_assemblies": runs.n_sim_assemblies.sum(min_count=1)}
         for m in COMPARED:
             values = runs[m].to_numpy(dtype=float)
             row[f"{m}_mean"] = float(np.mean(values))
@@ -73,7 +78,7 @@ def seed_summary(table: pd.DataFrame, reference: str) -> pd.DataFrame:
                 row[f"{m}_paired"] = len(gap)
         rows.append(row)
     summary = pd.DataFrame(rows)
-    counts = [c for c in summary.columns if c.endswith(("_ahead", "_paired"))]
+    counts = [c for c in summary.columns if c.endswith(("_ahead", "_paired"))] + ["sim_successes", "sim_assemblies"]
     return summary.astype({c: "Int64" for c in counts})  # counts stay integers beside the reference's blanks
 
 
@@ -90,8 +95,9 @@ def seeds_markdown(table: pd.DataFrame, summary: pd.DataFrame, reference: str, l
                      f"{1e3 * r.scd:.2f} | {_pct(r.sim_pa)} | {_pct(r.sim_sr)} |")
     names = {"pa": "PA", "sim_pa": "sim PA", "sim_sr": "sim SR"}
     lines += ["", "| Model | seeds | " + " | ".join(f"{names[m]} mean +- sd (%)" for m in COMPARED) + " | "
-              + " | ".join(f"{reference} - model, {names[m]} (seeds ahead)" for m in COMPARED) + " |",
-              "|---|---|" + "---|" * (2 * len(COMPARED))]
+              + " | ".join(f"{reference} - model, {names[m]} (seeds ahead)" for m in COMPARED)
+              + " | sim successes, all seeds |",
+              "|---|---|" + "---|" * (2 * len(COMPARED) + 1)]
     for r in summary.to_dict("records"):
         spread = [f"{_pct(r[f'{m}_mean'])} +- {_pct(r[f'{m}_sd'])}" for m in COMPARED]
         if r["variant"] == reference:
@@ -99,7 +105,9 @@ def seeds_markdown(table: pd.DataFrame, summary: pd.DataFrame, reference: str, l
         else:
             gaps = [f"{100 * r[f'{m}_gap']:+.1f} ({r[f'{m}_ahead']} of {r[f'{m}_paired']})"
                     if np.isfinite(r[f"{m}_gap"]) else "-" for m in COMPARED]
-        lines.append(f"| {r['variant']} | {r['seeds']} | " + " | ".join(spread) + " | " + " | ".join(gaps) + " |")
+        pooled = "-" if pd.isna(r["sim_assemblies"]) else f"{r['sim_successes']} of {r['sim_assemblies']}"
+        lines.append(f"| {r['variant']} | {r['seeds']} | " + " | ".join(spread) + " | " + " | ".join(gaps)
+                     + f" | {pooled} |")
     return "\n".join(lines) + "\n"
 
 
