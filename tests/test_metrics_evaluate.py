@@ -6,12 +6,14 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
+import trimesh
 
 from assemblybench.io import schema
 from assemblybench.stages.evaluate import failures_path, run_evaluate, run_evaluate_gt_sim
 
 T = 3
 CUBE = (np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float) - 0.25) * 0.02  # 2 cm, metres
+TETRA_FACES = [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]  # every part's mesh: the tetrahedron of its points
 SCALE = 2.0  # normalised = 2 x metres (the metrics do not check it against the bbox)
 
 
@@ -46,6 +48,8 @@ def write_dataset(root):
             points.append({"assembly_id": aid, "part_id": pid, "points": CUBE.tolist()})
             steps.append({"assembly_id": aid, "step": step, "part_id": pid, "category": cat, "text": None, "diagram_path": None, "segmentation_path": None, "flag": None})
             trajs += pose_rows(aid, step, pid, traj)
+            (root / "meshes" / aid).mkdir(parents=True, exist_ok=True)
+            trimesh.Trimesh(CUBE, TETRA_FACES, process=False).export(root / "meshes" / aid / f"{pid}.obj")
     for name, rows, sch in [("assemblies", asm, schema.ASSEMBLIES), ("parts", parts, schema.PARTS), ("points", points, schema.POINTS), ("trajectories", trajs, schema.TRAJECTORIES), ("steps", steps, schema.STEPS)]:
         schema.write_table(pd.DataFrame(rows), root / f"{name}.parquet", sch)
 
@@ -142,6 +146,12 @@ def test_evaluate_stage_end_to_end(tables):
     assert agg(m, "standard", "sim_pa", category="stationary") == 0.5
     assert agg(m, "standard", "pa_by_n_steps", step=2) == 0.0 and agg(m, "standard", "pa_by_n_steps", step=3) == 1.0
     assert agg(m, "standard", "trans_err_pred_q50", k=0) == pytest.approx(0.0)
+    # commanded starts: A's bolts start 30 cm above the base, clear; bolt1's rollout (blown up) is
+    # the one failure among the 2 clear starts; B has no usable prediction, so no start is checked
+    assert agg(m, "standard", "n_checked_starts") == 2 and agg(m, "standard", "start_intersects") == 0.0
+    assert agg(m, "standard", "sim_failed_clear_start") == 0.5
+    assert np.isnan(agg(m, "standard", "sim_failed_intersecting_start"))
+    assert per_part(m, "standard", "start_gap", "A", "bolt2") > 0.4  # normalised: 2 x (0.3 m - a few cm)
 
     # gt_order: perfect, no ordering metric
     assert agg(m, "gt_order", "pa") == 1.0 and agg(m, "gt_order", "sr") == 1.0

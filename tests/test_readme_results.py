@@ -51,6 +51,9 @@ def fake_run(root: Path, *, optional: bool = False) -> Path:
         (results / "tables" / "seeds.md").write_text("Training seeds, gt_order setting.\n\n| Model | seed | PA (%) |\n"
                                                      "|---|---|---|\n| assemblydyno | 1 | 41.2 |\n")
         (results / "figures" / "seeds.png").write_bytes(b"png of seeds")
+        (results / "tables" / "rollout_starts.md").write_text("### Where rollouts fail: intersecting starts\n\n"
+                                                              "| Model | Start inside placed parts (%) |\n|---|---|\n"
+                                                              "| AssemblyDyno | 68.8 |\n")
     return results
 
 
@@ -107,7 +110,7 @@ def test_a_changed_run_rewrites_only_the_block_and_the_changed_figure(repo):
 def test_absent_optional_files_are_left_out(repo):
     update_readme(fake_run(repo), repo / "README.md", repo / "docs")
     new = block(repo / "README.md")
-    for absent in ("Fit vs generalisation", "Training seeds", "seeds.png", "Data scaling", "data_scaling", "dataset_stats"):
+    for absent in ("Where rollouts fail", "Fit vs generalisation", "Training seeds", "seeds.png", "Data scaling", "data_scaling", "dataset_stats"):
         assert absent not in new, absent
     # no placeholder either: the one heading is the main table's, the two images the run's
     assert [line for line in new.splitlines() if line.startswith("#")] == ["### Part assembly results (Table 2)"]
@@ -121,6 +124,10 @@ def test_optional_tables_and_figures_are_shown_when_the_run_has_them(repo):
     update_readme(results, repo / "README.md", repo / "docs")
     new = block(repo / "README.md")
     assert "### Fit vs generalisation" in new and "| assemblydyno | 74.3 | 6.1 |" in new
+    # right below the main table, with the report's caption
+    starts = new[new.index("### Where rollouts fail"):new.index("### Fit vs generalisation")]
+    assert new.index("### Part assembly results") < new.index("### Where rollouts fail")
+    assert "| AssemblyDyno | 68.8 |" in starts and "Ground truth: the dataset's true trajectories" in starts
     seeds = new[new.index("### Training seeds"):new.index("### Data scaling")]
     assert "| assemblydyno | 1 | 41.2 |" in seeds and "![Training seeds](docs/seeds.png)" in seeds
     scaling = new[new.index("### Data scaling"):]

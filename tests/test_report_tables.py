@@ -228,3 +228,28 @@ def test_full_fixture_through_every_table():
     assert _cell(main, "PA (%)", Setting=paper.SETTING_LABELS["standard"], Model="ManualPA") == "65.00 (70.04)"
     cat = rt.category_table(metrics)
     assert _cell(cat, "mACD (1e-3) ManualPA", Setting=paper.SETTING_LABELS["standard"], Category="Insertion") == "30.00 (250.08)"
+
+
+def test_start_table_shows_shares_counts_and_gaps_with_the_replayed_truth_first():
+    start = {"n_checked_starts": 32, "start_intersects": 0.6875, "sim_failed_intersecting_start": 0.90909,
+             "sim_failed_clear_start": 0.1, "start_gap_q25": 0.0, "start_gap_q50": 0.0, "start_gap_q75": 0.0328}
+    metrics = {("assemblydyno", "gt_order"): metrics_frame("assemblydyno", "gt_order", start),
+               ("manualpa", "gt_order"): metrics_frame("manualpa", "gt_order", {"pa": 0.4})}  # evaluated, no rollouts
+    gt_sim = metrics_frame("ground_truth", "gt_order", {"n_checked_starts": 30, "start_intersects": 0.0,
+                                                        "sim_failed_clear_start": 0.0, "start_gap_q50": 0.0377})
+    table = rt.start_table(metrics, gt_sim)
+    gt = dict(Setting=paper.SETTING_LABELS["gt_order"])
+    assert table.Model.iloc[0] == rt.GROUND_TRUTH_LABEL
+    assert _cell(table, "Start inside placed parts (%)", Model=rt.GROUND_TRUTH_LABEL, **gt) == "0.0"
+    assert _cell(table, "Failed, start inside (%)", Model=rt.GROUND_TRUTH_LABEL, **gt) == "n/a"  # none to fail
+    assert _cell(table, "Start gap 50% (% size)", Model=rt.GROUND_TRUTH_LABEL, **gt) == "3.8"
+    assert _cell(table, "Simulated steps", Model="AssemblyDyno", **gt) == "32"
+    assert _cell(table, "Start inside placed parts (%)", Model="AssemblyDyno", **gt) == "68.8"
+    assert _cell(table, "Failed, start inside (%)", Model="AssemblyDyno", **gt) == "90.9"
+    assert _cell(table, "Failed, start clear (%)", Model="AssemblyDyno", **gt) == "10.0"
+    assert _cell(table, "Start gap 75% (% size)", Model="AssemblyDyno", **gt) == "3.3"
+    assert _cell(table, "Start inside placed parts (%)", Model="ManualPA", **gt) == "n/a"
+    assert _cell(table, "Simulated steps", Model="ManualPA", Setting=paper.SETTING_LABELS["standard"]) == "not run"
+    # the truth once, then every main variant and sanity baseline in both settings
+    assert len(table) == 1 + 2 * (len(paper.MAIN_VARIANTS) + len(paper.SANITY_BASELINES))
+    assert rt.start_table(metrics, None).iloc[0]["Simulated steps"] == "not run"

@@ -27,6 +27,7 @@ simulation, with the reason.
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 
 import numpy as np
 import pandas as pd
@@ -38,6 +39,7 @@ from ..sim.config import SimConfig, simulated_ids, subset_ids
 from .breakdown import text_effect
 from .config import MetricsConfig
 from .evaluation import AssemblyResult, GroundTruth, evaluate_assembly, metric_rows
+from .start_clearance import start_gaps
 
 log = logging.getLogger(__name__)
 
@@ -143,6 +145,15 @@ def part_trajectories(gt: GroundTruth, rows: pd.DataFrame | None, what: str, pat
     return poses, steps, failures
 
 
+def dataset_meshes(dataset: Dataset) -> Callable[[GroundTruth], list]:
+    """gt -> the dataset's part meshes (canonical frames) in gt's part order: what ``start_gaps`` checks."""
+    def meshes(gt: GroundTruth) -> list:
+        record = dataset.load(gt.assembly_id)
+        by_id = dict(zip(record.part_ids, record.meshes))
+        return [by_id[p] for p in gt.part_ids]
+    return meshes
+
+
 def blown_up_parts(gt: GroundTruth, rows: pd.DataFrame | None) -> np.ndarray:
     """(N,) parts of `gt` whose rollout rows carry the blown-up flag."""
     if rows is None or rows.empty or "blown_up" not in rows:
@@ -154,12 +165,14 @@ def blown_up_parts(gt: GroundTruth, rows: pd.DataFrame | None) -> np.ndarray:
 # ---------------------------------------------------------------- evaluation
 
 
-def evaluate_tables(gts: list[GroundTruth], predictions: pd.DataFrame, rollouts: pd.DataFrame | None, cfg: MetricsConfig, seed: int, predictions_path: str = "", rollouts_path: str = "", variants: list[tuple[str, str]] | None = None, simulated: set[str] | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+def evaluate_tables(gts: list[GroundTruth], predictions: pd.DataFrame, rollouts: pd.DataFrame | None, cfg: MetricsConfig, seed: int, predictions_path: str = "", rollouts_path: str = "", variants: list[tuple[str, str]] | None = None, simulated: set[str] | None = None,
+                    meshes: Callable[[GroundTruth], list] | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
     """METRICS rows and failure records of every (variant, setting) to evaluate.
 
     With rollouts, `simulated` names the assemblies that were simulated (None: all of
     them): only those enter the simulated metrics, and one of them without rollout rows
-    counts as failed.
+    counts as failed. With `meshes` (``dataset_meshes``) the simulated assemblies also get
+    the start gaps of their commanded trajectories (``start_clearance``).
     """
     if variants is None:
         variants = sorted(predictions.groupby(["variant", "setting"]).groups)
@@ -192,6 +205,9 @@ def evaluate_tables(gts: list[GroundTruth], predictions: pd.DataFrame, rollouts:
                 failures += rfails
                 failed = ~np.isfinite(executed).all(axis=(1, 2)) | blown_up_parts(gt, rows)
             results.append(evaluate_assembly(gt, poses, steps if setting == "standard" else None, cfg, executed, failed))
+            if executed is not None and meshes is not None:
+                # the simulator's order: a part's start meets the parts predicted at earlier steps
+                results[-1].start_gap = start_gaps(meshes(gt), poses, steps, gt.scale)
         frames.append(metric_rows(results, cfg, variant, setting, seed))
         log.info("%s/%s: %s", variant, setting, _headline(frames[-1]))
     failures_frame = pd.DataFrame(failures, columns=schema.REJECTS.names)
@@ -234,8 +250,9 @@ def text_effect_table(full: pd.DataFrame, ablation: pd.DataFrame, n_bins: int) -
 
 
 def gt_sim_tables(gts: list[GroundTruth], rollouts: pd.DataFrame, cfg: MetricsConfig, seed: int,
-                  rollouts_path: str = "") -> tuple[pd.DataFrame, pd.DataFrame]:
-    """METRICS rows and GT_SIM_EXCEPTIONS rows of the replays of the true trajectories (variant ground_truth)."""
+                  rollouts_path: str = "", meshes: Callable[[GroundTruth], list] | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """METRICS rows and GT_SIM_EXCEPTIONS rows of the replays of the true trajectories (variant ground_truth);
+    with `meshes` also the start gaps of the true trajectories."""
     rollouts = rollouts[rollouts.variant == "ground_truth"]
     settings = sorted(rollouts.setting.unique()) or ["gt_order"]
     frames, exceptions = [], []
@@ -250,6 +267,8 @@ def gt_sim_tables(gts: list[GroundTruth], rollouts: pd.DataFrame, cfg: MetricsCo
             failed = ~np.isfinite(executed).all(axis=(1, 2)) | blown_up_parts(gt, rows)
             # the true trajectories are the "prediction": static metrics are exact by construction
             results.append(evaluate_assembly(gt, gt.trajectories.copy(), None, cfg, executed, failed))
+            if meshes is not None:
+                results[-1].start_gap = start_gaps(meshes(gt), gt.trajectories, np.arange(len(gt.part_ids)), gt.scale)
         frames.append(metric_rows(results, cfg, "ground_truth", setting, seed))
         exceptions.append(gt_sim_exceptions(results, pd.DataFrame(failures, columns=schema.REJECTS.names), cfg.pa_threshold))
         log.info("ground_truth/%s: %s", setting, _headline(frames[-1]))

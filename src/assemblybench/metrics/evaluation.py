@@ -16,7 +16,10 @@ Metric names (aggregate rows leave assembly_id/part_id/step/k/category null):
   blew up or is missing, or any executed pose is missing: non-finite or a zero
   quaternion), ``sim_part_correct``, ``seat_dist`` (the seat distance of the
   executed final pose, ``final_pose.seat_distances``, also for a blown-up
-  rollout; +inf where the poses are unusable) and ``sim_seated`` (0 where failed).
+  rollout; +inf where the poses are unusable) and ``sim_seated`` (0 where failed);
+  ``start_gap`` (``start_clearance``: the commanded start's distance to the
+  parts placed before it, 0 where it intersects one; every simulated part but
+  the first) where measured.
 - per assembly (assembly_id): ``kd`` and ``kd_plain`` (standard setting only),
   ``scd``, ``pa``, ``sr``, ``n_steps``, with rollouts ``sim_pa``, ``sim_sr``,
   ``seated_pa``, ``seated_sr``.
@@ -28,7 +31,11 @@ Metric names (aggregate rows leave assembly_id/part_id/step/k/category null):
   rollouts as +inf), ``acd_q25/q50/q75``, ``fcd_q25/q50/q75`` (over all simulated parts, a
   failed rollout as +inf), ``acd_q25_executed`` ... ``fcd_q75_executed`` (the
   same, a blown-up rollout scored on its executed poses), ``n_failed_rollouts``,
-  ``n_sim_assemblies``.
+  ``n_sim_assemblies``; where the start gaps were measured (``start_clearance``),
+  ``n_checked_starts`` (simulated parts placed after the first),
+  ``n_intersecting_starts``, ``start_intersects`` (their share), the failure
+  shares ``sim_failed_intersecting_start`` and ``sim_failed_clear_start``, and
+  ``start_gap_q25/q50/q75``.
 - per category (category): ``n_parts``, ``pa``, and with rollouts ``macd``,
   ``mfcd`` (failed rollouts +inf), ``macd_executed``, ``mfcd_executed``,
   ``sim_pa`` (pooled over that category's parts).
@@ -113,6 +120,7 @@ class AssemblyResult:
     sim_failed: np.ndarray | None = None  # (N,) bool: blown up or missing, counts as wrong
     seat_dist: np.ndarray | None = None  # (N,) seat distance of the executed final pose (normalised units)
     kd_plain: float = float("nan")  # tau without identical-part matching
+    start_gap: np.ndarray | None = None  # (N,) gap of the commanded start to earlier parts, 0: intersects (start_clearance); NaN: first part
 
     @property
     def sim_fcd(self) -> np.ndarray:
@@ -179,6 +187,25 @@ def evaluate_assembly(gt: GroundTruth, pred_trajectories: np.ndarray, pred_steps
     return result
 
 
+def start_rows(sim_results: list[AssemblyResult], quartiles) -> list[dict]:
+    """Aggregate rows on the rollouts' commanded starts (``start_clearance``): how many intersect
+    the parts placed before them, and how often a rollout fails from an intersecting or a clear start."""
+    checked = [r for r in sim_results if r.start_gap is not None]
+    if not checked:
+        return []
+    gap = np.concatenate([r.start_gap for r in checked])
+    failed = np.concatenate([r.sim_failed for r in checked])
+    moving = np.isfinite(gap)
+    inside, clear = moving & (gap <= 0), moving & (gap > 0)
+    rows = [_row("n_checked_starts", moving.sum()), _row("n_intersecting_starts", inside.sum()),
+            _row("start_intersects", inside.sum() / moving.sum() if moving.any() else np.nan),
+            _row("sim_failed_intersecting_start", failed[inside].mean() if inside.any() else np.nan),
+            _row("sim_failed_clear_start", failed[clear].mean() if clear.any() else np.nan)]
+    for q, v in zip(quartiles, quantiles(gap[moving], quartiles)):
+        rows.append(_row(f"start_gap_q{round(q * 100)}", v))
+    return rows
+
+
 def _row(metric: str, value: float, **keys) -> dict:
     return {"metric": metric, "value": float(value), "assembly_id": keys.get("assembly_id"), "part_id": keys.get("part_id"), "step": keys.get("step"), "k": keys.get("k"), "category": keys.get("category")}
 
@@ -201,6 +228,8 @@ def metric_rows(results: list[AssemblyResult], cfg: MetricsConfig, variant: str,
             rows.append(_row("part_correct", ok[i], **keys))
             if r.pred_steps is not None:
                 rows.append(_row("pred_step", r.pred_steps[i], **keys))
+            if r.start_gap is not None and np.isfinite(r.start_gap[i]):
+                rows.append(_row("start_gap", r.start_gap[i], **keys))
             if r.acd is not None:
                 rows += [_row("acd", r.acd[i], **keys), _row("fcd", r.fcd[i], **keys), _row("sim_failed", r.sim_failed[i], **keys),
                          _row("sim_part_correct", r.sim_fcd[i] <= thr, **keys), _row("seat_dist", r.seat_dist[i], **keys),
@@ -237,6 +266,7 @@ def metric_rows(results: list[AssemblyResult], cfg: MetricsConfig, variant: str,
         for q, v in zip(cfg.quartiles, quantiles(seat, cfg.quartiles)):
             rows.append(_row(f"seat_dist_q{round(q * 100)}", v))
         rows.append(_row("n_failed_rollouts", np.concatenate([r.sim_failed for r in sim_results]).sum()))
+        rows += start_rows(sim_results, cfg.quartiles)
         rows.append(_row("n_sim_assemblies", len(sim_results)))
         # per category over the simulated assemblies' parts
         sim_categories = np.concatenate([r.gt.categories for r in sim_results])

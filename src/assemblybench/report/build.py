@@ -99,6 +99,7 @@ def result_tables(inputs: ReportInputs) -> dict[str, pd.DataFrame]:
     exceptions = _read(inputs.gt_sim_exceptions, schema.GT_SIM_EXCEPTIONS)
     return {
         "main": rt.main_table(metrics),
+        "rollout_starts": rt.start_table(metrics, gt_sim),
         "per_category": rt.category_table(metrics),
         "loss_ablation": rt.ablation_table(metrics, variants=inputs.variants),
         "masked_diagrams": rt.masked_table(metrics),

@@ -310,6 +310,44 @@ def simulator_table(gt_sim: pd.DataFrame | None, exceptions: pd.DataFrame | None
     return pd.DataFrame(rows)
 
 
+_START_COLUMNS = {
+    "n_checked_starts": "Simulated steps",
+    "start_intersects": "Start inside placed parts (%)",
+    "sim_failed_intersecting_start": "Failed, start inside (%)",
+    "sim_failed_clear_start": "Failed, start clear (%)",
+    "start_gap_q25": "Start gap 25% (% size)",
+    "start_gap_q50": "Start gap 50% (% size)",
+    "start_gap_q75": "Start gap 75% (% size)",
+}
+GROUND_TRUTH_LABEL = "Ground truth (replayed)"
+
+
+def start_table(metrics: MetricsTables, gt_sim: pd.DataFrame | None = None) -> pd.DataFrame:
+    """Why rollouts fail (beyond the paper): how often a step's commanded start intersects the parts
+    placed before it (``metrics.start_clearance``), and how often a rollout fails from such a start
+    and from a clear one; every main variant and sanity baseline, the replayed true trajectories
+    first. A row whose run has no start gaps (not simulated) reads ``n/a``."""
+    sources = [("gt_order", GROUND_TRUTH_LABEL, gt_sim[gt_sim.setting == "gt_order"] if gt_sim is not None else None)]
+    for setting in ("gt_order", "standard"):
+        sources += [(setting, paper.label(v), metrics.get((v, setting))) for v in [*paper.MAIN_VARIANTS, *paper.SANITY_BASELINES]]
+    rows = []
+    for setting, label, frame in sources:
+        agg = aggregate(frame) if frame is not None and len(frame) else {}
+        row = {"Setting": paper.SETTING_LABELS[setting], "Model": label}
+        for metric, header in _START_COLUMNS.items():
+            value = agg.get(metric)
+            if frame is None:
+                row[header] = NOT_RUN
+            elif value is None or math.isnan(value):
+                row[header] = NOT_AVAILABLE
+            elif metric.startswith("n_"):
+                row[header] = f"{int(value)}"
+            else:
+                row[header] = f"{display_value(metric, value):.1f}"
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
 def _reason_kind(reason: str) -> str:
     """Group exception reasons: the numbers of "final chamfer 0.012 > 0.01" differ per part."""
     return re.sub(r"[-+]?\d[\d.eE+-]*", "#", str(reason))
@@ -328,6 +366,6 @@ def simulator_settings_table(sim_config: dict | None) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-__all__ = ["main_table", "category_table", "ablation_table", "masked_table", "classical_table", "simulator_table",
+__all__ = ["main_table", "start_table", "category_table", "ablation_table", "masked_table", "classical_table", "simulator_table",
            "better_sanity_baseline", "sanity_callout", "sim_subset_note", "SANITY_MARK", "SIM_ASSEMBLIES",
            "simulator_settings_table", "cell", "number", "NOT_RUN", "NOT_AVAILABLE", "display_scale"]

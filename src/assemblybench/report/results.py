@@ -24,13 +24,14 @@ SETTINGS = ("standard", "gt_order")
 
 # metric name -> factor to the paper's units
 _CHAMFER = ("scd", "acd", "fcd", "macd", "mfcd", "part_cd")
-_SHARE = ("pa", "sr", "sim_pa", "sim_sr", "seated_pa", "seated_sr")
-_PERCENT_OF_SIZE = ("seat_dist",)  # normalised lengths shown in % of the assembly's longest side
+_SHARE = ("pa", "sr", "sim_pa", "sim_sr", "seated_pa", "seated_sr",
+          "start_intersects", "sim_failed_intersecting_start", "sim_failed_clear_start")
+_PERCENT_OF_SIZE = ("seat_dist", "start_gap")  # normalised lengths shown in % of the assembly's longest side
 
 
 def display_scale(metric: str) -> float:
-    """1e3 for chamfer distances, 100 for PA / SR shares and seat distances (% of the
-    assembly's longest side), 1 otherwise (KD, counts)."""
+    """1e3 for chamfer distances, 100 for PA / SR and other shares and for seat distances and
+    start gaps (% of the assembly's longest side), 1 otherwise (KD, counts)."""
     if metric.startswith(_CHAMFER):
         return 1e3
     if metric in _SHARE or metric.startswith(_PERCENT_OF_SIZE) or metric.startswith(tuple(s + "_by_n_steps" for s in _SHARE)):

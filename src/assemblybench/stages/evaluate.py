@@ -15,6 +15,7 @@ from ..io.dataset import Dataset
 from ..logs import log_to
 from ..metrics.config import MetricsConfig
 from ..metrics.evaluate import (
+    dataset_meshes,
     evaluate_tables,
     ground_truth,
     gt_sim_tables,
@@ -81,7 +82,8 @@ def run_evaluate(args) -> int:
             raise ValueError("pass both --variant and --setting, or neither")
         variants = [(args.variant, args.setting)]
     metrics, failures = evaluate_tables(ground_truth(dataset, cfg.split, cfg.max_assemblies, seed), predictions, rollouts, cfg, seed, args.predictions,
-                                        args.rollouts or "", variants, simulated_subset(dataset, sim, seed))
+                                        args.rollouts or "", variants, simulated_subset(dataset, sim, seed),
+                                        meshes=dataset_meshes(dataset))
     schema.write_table(metrics, args.out, schema.METRICS)
     schema.write_table(failures, args.failures or failures_path(args.out), schema.REJECTS)
     log.info("wrote %s (%d rows) and %d failure records", args.out, len(metrics), len(failures))
@@ -96,7 +98,8 @@ def run_evaluate_gt_sim(args) -> int:
     if not gts:
         raise ValueError(f"{args.dataset}: no assembly of metrics split {cfg.split!r} is in the simulated subset "
                          f"of sim split {sim.split!r}; make the two splits agree")
-    metrics, table = gt_sim_tables(gts, schema.read_table(args.rollouts, schema.ROLLOUTS), cfg, seed, args.rollouts)
+    metrics, table = gt_sim_tables(gts, schema.read_table(args.rollouts, schema.ROLLOUTS), cfg, seed, args.rollouts,
+                                   meshes=dataset_meshes(dataset))
     schema.write_table(metrics, args.out, schema.METRICS)
     schema.write_table(table, args.exceptions, schema.GT_SIM_EXCEPTIONS)
     log.info("wrote %s and %s (%d exceptions)", args.out, args.exceptions, len(table))

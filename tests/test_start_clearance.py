@@ -1,0 +1,76 @@
+"""Start gaps of commanded trajectories: exact distances between boxes, touching and a peg started
+inside a block (gap 0), the simulator's order, and the aggregate rows built from them."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import trimesh
+
+from assemblybench.metrics.evaluation import start_rows
+from assemblybench.metrics.start_clearance import start_gaps
+from assemblybench.sim.scenes import block_with_hole, peg
+
+IDENTITY = [1.0, 0, 0, 0]
+
+
+def still(x, y, z, T=3):
+    """T identical poses at (x, y, z), unrotated."""
+    return np.tile([*IDENTITY, x, y, z], (T, 1))
+
+
+def path(start, end, T=3):
+    return np.concatenate([np.tile(IDENTITY, (T, 1)), np.linspace(start, end, T)], axis=1)
+
+
+def test_box_gaps_are_the_distance_times_scale_and_the_first_part_has_none():
+    box = trimesh.creation.box((1.0, 1.0, 1.0))
+    # base at the origin; part 1 starts 0.5 beyond the base's face; part 2 starts 0.25 beyond part 1's end pose
+    trajectories = np.stack([still(0, 0, 0), path([1.5, 0, 0], [1.0, 0, 0]), path([2.25, 0, 0], [2.0, 0, 0])])
+    gaps = start_gaps([box, box, box], trajectories, np.array([0, 1, 2.0]), scale=0.5)
+    assert np.isnan(gaps[0])
+    assert gaps[1] == pytest.approx(0.25, abs=1e-9)  # 0.5 x 0.5
+    assert gaps[2] == pytest.approx(0.125, abs=1e-9)  # nearest: part 1 at x = 1 (0.25 apart), not the base (1.25)
+
+
+def test_gaps_follow_the_given_order_not_the_storage_order():
+    box = trimesh.creation.box((1.0, 1.0, 1.0))
+    trajectories = np.stack([still(0, 0, 0), path([1.5, 0, 0], [1.0, 0, 0])])
+    gaps = start_gaps([box, box], trajectories, np.array([1, 0.0]), scale=1.0)
+    # part 1 is placed first: nothing to meet; part 0 starts touching part 1's end pose: gap 0, intersecting
+    assert np.isnan(gaps[1]) and gaps[0] == 0.0
+    # a part without a step (not placed) or without finite poses is left out on both sides
+    gaps = start_gaps([box, box], trajectories, np.array([0, np.nan]), scale=1.0)
+    assert np.isnan(gaps).all()
+
+
+def test_peg_started_inside_the_block_intersects_and_one_above_the_hole_is_clear():
+    block = block_with_hole()  # 10 x 10 x 5 cm, hole of radius 1.5 cm along z, bottom at z = 0
+    pin = peg()  # radius 1.4 cm, 6 cm long, centred at its origin
+    above = path([0, 0, 0.10], [0, 0, 0.025])  # bottom 2 cm above the block's top face
+    inside = path([0.03, 0, 0.05], [0.03, 0, 0.025])  # 3 cm off axis: half-way into the solid block
+    gaps = start_gaps([block, pin, pin], np.stack([still(0, 0, 0), above, inside]), np.array([0, 1, 2.0]), scale=10.0)
+    assert gaps[1] == pytest.approx(0.2, abs=1e-3)  # 2 cm x 10 (FCL: to 0.1 mm)
+    assert gaps[2] == 0.0  # its start cuts through the block's top face
+
+
+def test_mismatched_lengths_are_an_error():
+    box = trimesh.creation.box((1.0, 1.0, 1.0))
+    with pytest.raises(ValueError, match="one each per part"):
+        start_gaps([box], np.stack([still(0, 0, 0), still(2, 0, 0)]), np.array([0, 1.0]), scale=1.0)
+
+
+def test_start_rows_count_by_hand():
+    # 6 parts over two assemblies: NaN = first part; 2 intersecting starts (one failed), 2 clear (one failed)
+    results = [SimpleNamespace(start_gap=np.array([np.nan, 0.0, 0.2]), sim_failed=np.array([False, True, False])),
+               SimpleNamespace(start_gap=np.array([np.nan, 0.0, 0.3]), sim_failed=np.array([False, False, True])),
+               SimpleNamespace(start_gap=None, sim_failed=np.array([True]))]  # not measured: left out
+    rows = {r["metric"]: r["value"] for r in start_rows(results, (0.25, 0.5, 0.75))}
+    assert rows["n_checked_starts"] == 4 and rows["n_intersecting_starts"] == 2
+    assert rows["start_intersects"] == 0.5
+    assert rows["sim_failed_intersecting_start"] == 0.5 and rows["sim_failed_clear_start"] == 0.5
+    # sorted gaps [0, 0, 0.2, 0.3]: linear-interpolation quartiles
+    assert rows["start_gap_q25"] == 0.0
+    assert rows["start_gap_q50"] == pytest.approx(0.1)
+    assert rows["start_gap_q75"] == pytest.approx(0.225)
+    assert start_rows([SimpleNamespace(start_gap=None, sim_failed=np.array([True]))], (0.5,)) == []
