@@ -12,7 +12,7 @@ def metrics(variant, pa_per_assembly, sim_pa=None, sim_sr=None, setting="gt_orde
     """A METRICS-shaped frame: aggregate pa/sr/scd (and sim) rows and per-assembly pa rows."""
     agg = [("pa", float(np.mean(pa_per_assembly))), ("sr", 0.0), ("scd", 0.01)]
     if sim_pa is not None:
-        agg += [("sim_pa", sim_pa), ("sim_sr", sim_sr), ("n_sim_assemblies", 2.0)]
+        agg += [("sim_pa", sim_pa), ("sim_sr", sim_sr), ("n_sim_assemblies", 2.0), ("start_intersects", 0.25)]
     rows = [dict(variant=variant, setting=setting, metric=m, value=v, assembly_id=None, part_id=None, step=None, k=None,
                  category=None) for m, v in agg]
     rows += [dict(variant=variant, setting=setting, metric="pa", value=float(v), assembly_id=f"a{i}", part_id=None,
@@ -56,7 +56,7 @@ def test_summary_means_spreads_and_paired_gaps():
 def test_markdown_and_figure(tmp_path):
     table = seed_table(runs(), n_resamples=50)
     text = seeds_markdown(table, seed_summary(table, "full"), "full")
-    assert "| full | 1 | 40.0 [40.0, 40.0] | 0.0 | 10.00 | 20.0 | 0.0 |" in text
+    assert "| full | 1 | 40.0 [40.0, 40.0] | 0.0 | 10.00 | 20.0 | 0.0 | 25.0 |" in text
     assert "| full | 0 1 2 | 50.0 +- 10.0 | 30.0 +- 10.0 | 33.3 +- 28.9 | (reference) |" in text
     assert "| (reference) | (reference) | 2 of 6 |" in text and "| +16.7 (1 of 3) | 1 of 6 |" in text
     assert "| ablation | 0 1 2 | 43.3 +- 7.6 | 16.7 +- 11.5 | 16.7 +- 28.9 | +6.7 (2 of 3) | +13.3 (2 of 3) | +16.7 (1 of 3) |" in text
@@ -66,7 +66,7 @@ def test_markdown_and_figure(tmp_path):
 
 def test_a_static_only_run_has_no_simulated_metrics():
     table = seed_table([(0, "full", metrics("full", [1.0])), (1, "full", metrics("full", [0.0]))], n_resamples=20)
-    assert table.sim_pa.isna().all()
+    assert table.sim_pa.isna().all() and table.start_intersects.isna().all()
     summary = seed_summary(table, "full")
     assert summary.pa_mean.iloc[0] == pytest.approx(0.5) and np.isnan(summary.sim_pa_mean.iloc[0])
     assert "| full | 0 1 | 50.0 +- 70.7 | - +- - |" in seeds_markdown(table, summary, "full")

@@ -5,7 +5,8 @@ of the training itself. The seeds study (target ``seeds``) trains the variants o
 main comparison again with other seeds and scores every model in one setting:
 
 * ``seed_table``: one row per (variant, seed): static PA (with its bootstrap interval over
-  assemblies), SR and SCD, and simulated PA and SR where the setting was simulated;
+  assemblies), SR and SCD, and simulated PA and SR and the share of rollouts that start
+  inside the parts placed before them where the setting was simulated;
 * ``seed_summary``: per variant the mean and the sample standard deviation over its seeds,
   the simulated successes pooled over the seeds (k of n simulated assemblies: at a few
   successes a count says more than a mean and sd of percentages), and against a reference
@@ -23,7 +24,7 @@ import pandas as pd
 
 from .generalisation import summarise, write_figure
 
-SIMULATED = ("sim_pa", "sim_sr")
+SIMULATED = ("sim_pa", "sim_sr", "start_intersects")  # the last: starts inside placed parts (metrics.start_clearance)
 COMPARED = ("pa", "sim_pa", "sim_sr")  # the metrics the summary and the figure show
 
 
@@ -88,11 +89,12 @@ def _pct(value: float) -> str:
 
 def seeds_markdown(table: pd.DataFrame, summary: pd.DataFrame, reference: str, level: float = 0.95) -> str:
     """The per-seed table, then the summary with the paired differences against `reference`."""
-    lines = [f"| Model | seed | PA (%) [{level:.0%} CI] | SR (%) | SCD (1e-3) | sim PA (%) | sim SR (%) |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [f"| Model | seed | PA (%) [{level:.0%} CI] | SR (%) | SCD (1e-3) | sim PA (%) | sim SR (%) | "
+             "starts inside placed parts (%) |",
+             "|---|---|---|---|---|---|---|---|"]
     for r in table.itertuples():
         lines.append(f"| {r.variant} | {r.seed} | {_pct(r.pa)} [{_pct(r.pa_lo)}, {_pct(r.pa_hi)}] | {_pct(r.sr)} | "
-                     f"{1e3 * r.scd:.2f} | {_pct(r.sim_pa)} | {_pct(r.sim_sr)} |")
+                     f"{1e3 * r.scd:.2f} | {_pct(r.sim_pa)} | {_pct(r.sim_sr)} | {_pct(r.start_intersects)} |")
     names = {"pa": "PA", "sim_pa": "sim PA", "sim_sr": "sim SR"}
     lines += ["", "| Model | seeds | " + " | ".join(f"{names[m]} mean +- sd (%)" for m in COMPARED) + " | "
               + " | ".join(f"{reference} - model, {names[m]} (seeds ahead)" for m in COMPARED)

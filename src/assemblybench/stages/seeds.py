@@ -34,7 +34,9 @@ def run_seeds_table(args) -> None:
         f"Training seeds, {args.setting} setting, test split: static metrics on {n_test} assemblies, {sim}. "
         f"Every seed trains the trajectory model again (initial weights, dropout, batch order, the points drawn "
         f"per part); the test inputs and the order model stay those of the default run. Sample standard "
-        f"deviation over the seeds; the paired difference compares two variants trained with the same seed.\n\n"
+        f"deviation over the seeds; the paired difference compares two variants trained with the same seed. "
+        f"Starts inside placed parts: the share of simulated steps whose commanded start intersects a part placed "
+        f"before it (most of those rollouts fail; table rollout_starts).\n\n"
         + seeds_markdown(table, summary, args.reference, kw["level"]))
     seeds_figure(table, Path(args.figure))
     log.info("seeds: %d runs of %d variants -> %s, %s.png", len(table), table.variant.nunique(), args.out_md, args.figure)
