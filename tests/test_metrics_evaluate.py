@@ -149,12 +149,13 @@ def test_evaluate_stage_end_to_end(tables):
     # commanded starts: A's bolts start 30 cm above the base, clear; bolt1's rollout (blown up) is
     # the one failure among the 2 clear starts; B has no usable prediction, so no start is checked
     assert agg(m, "standard", "n_checked_starts") == 2 and agg(m, "standard", "start_intersects") == 0.0
-    assert agg(m, "standard", "sim_failed_clear_start") == 0.5
+    assert agg(m, "standard", "n_sim_checked_starts") == 2 and agg(m, "standard", "sim_failed_clear_start") == 0.5
     assert np.isnan(agg(m, "standard", "sim_failed_intersecting_start"))
     assert per_part(m, "standard", "start_gap", "A", "bolt2") > 0.4  # normalised: 2 x (0.3 m - a few cm)
 
-    # gt_order: perfect, no ordering metric
+    # gt_order: perfect, no ordering metric; the true starts checked statically (A's 2 bolts, B's plate), clear
     assert agg(m, "gt_order", "pa") == 1.0 and agg(m, "gt_order", "sr") == 1.0
+    assert agg(m, "gt_order", "n_checked_starts") == 3 and agg(m, "gt_order", "start_intersects") == 0.0
     assert not ((m.setting == "gt_order") & (m.metric == "kd")).any()
 
     f = schema.read_table(failures_path(tables / "metrics.parquet"), schema.REJECTS)

@@ -231,11 +231,13 @@ def test_full_fixture_through_every_table():
 
 
 def test_start_table_shows_shares_counts_and_gaps_with_the_replayed_truth_first():
-    start = {"n_checked_starts": 32, "start_intersects": 0.6875, "sim_failed_intersecting_start": 0.90909,
-             "sim_failed_clear_start": 0.1, "start_gap_q25": 0.0, "start_gap_q50": 0.0, "start_gap_q75": 0.0328}
+    start = {"n_checked_starts": 296, "start_intersects": 0.7, "n_sim_checked_starts": 32, "sim_start_intersects": 0.6875,
+             "sim_failed_intersecting_start": 0.90909, "sim_failed_clear_start": 0.1, "start_gap_q25": 0.0,
+             "start_gap_q50": 0.0, "start_gap_q75": 0.0328}
     metrics = {("assemblydyno", "gt_order"): metrics_frame("assemblydyno", "gt_order", start),
                ("manualpa", "gt_order"): metrics_frame("manualpa", "gt_order", {"pa": 0.4})}  # evaluated, no rollouts
     gt_sim = metrics_frame("ground_truth", "gt_order", {"n_checked_starts": 30, "start_intersects": 0.0,
+                                                        "n_sim_checked_starts": 30, "sim_start_intersects": 0.0,
                                                         "sim_failed_clear_start": 0.0, "start_gap_q50": 0.0377})
     table = rt.start_table(metrics, gt_sim)
     gt = dict(Setting=paper.SETTING_LABELS["gt_order"])
@@ -243,8 +245,10 @@ def test_start_table_shows_shares_counts_and_gaps_with_the_replayed_truth_first(
     assert _cell(table, "Start inside placed parts (%)", Model=rt.GROUND_TRUTH_LABEL, **gt) == "0.0"
     assert _cell(table, "Failed, start inside (%)", Model=rt.GROUND_TRUTH_LABEL, **gt) == "n/a"  # none to fail
     assert _cell(table, "Start gap 50% (% size)", Model=rt.GROUND_TRUTH_LABEL, **gt) == "3.8"
+    assert _cell(table, "Steps", Model="AssemblyDyno", **gt) == "296"
+    assert _cell(table, "Start inside placed parts (%)", Model="AssemblyDyno", **gt) == "70.0"
     assert _cell(table, "Simulated steps", Model="AssemblyDyno", **gt) == "32"
-    assert _cell(table, "Start inside placed parts (%)", Model="AssemblyDyno", **gt) == "68.8"
+    assert _cell(table, "Simulated: start inside (%)", Model="AssemblyDyno", **gt) == "68.8"
     assert _cell(table, "Failed, start inside (%)", Model="AssemblyDyno", **gt) == "90.9"
     assert _cell(table, "Failed, start clear (%)", Model="AssemblyDyno", **gt) == "10.0"
     assert _cell(table, "Start gap 75% (% size)", Model="AssemblyDyno", **gt) == "3.3"

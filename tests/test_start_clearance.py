@@ -61,16 +61,21 @@ def test_mismatched_lengths_are_an_error():
 
 
 def test_start_rows_count_by_hand():
-    # 6 parts over two assemblies: NaN = first part; 2 intersecting starts (one failed), 2 clear (one failed)
+    # 6 parts over two simulated assemblies: NaN = first part; 2 intersecting starts (one failed), 2 clear
+    # (one failed); a third assembly was not simulated (no failures known), a fourth not measured
     results = [SimpleNamespace(start_gap=np.array([np.nan, 0.0, 0.2]), sim_failed=np.array([False, True, False])),
                SimpleNamespace(start_gap=np.array([np.nan, 0.0, 0.3]), sim_failed=np.array([False, False, True])),
-               SimpleNamespace(start_gap=None, sim_failed=np.array([True]))]  # not measured: left out
+               SimpleNamespace(start_gap=np.array([np.nan, 0.0]), sim_failed=None),
+               SimpleNamespace(start_gap=None, sim_failed=np.array([True]))]
     rows = {r["metric"]: r["value"] for r in start_rows(results, (0.25, 0.5, 0.75))}
-    assert rows["n_checked_starts"] == 4 and rows["n_intersecting_starts"] == 2
-    assert rows["start_intersects"] == 0.5
+    # static, every measured assembly: 5 starts, 3 intersecting; sorted gaps [0, 0, 0, 0.2, 0.3]
+    assert rows["n_checked_starts"] == 5 and rows["n_intersecting_starts"] == 3
+    assert rows["start_intersects"] == pytest.approx(0.6)
+    assert rows["start_gap_q25"] == 0.0 and rows["start_gap_q50"] == 0.0
+    assert rows["start_gap_q75"] == pytest.approx(0.2)
+    # simulated assemblies only: 4 starts, 2 intersecting
+    assert rows["n_sim_checked_starts"] == 4 and rows["sim_start_intersects"] == 0.5
     assert rows["sim_failed_intersecting_start"] == 0.5 and rows["sim_failed_clear_start"] == 0.5
-    # sorted gaps [0, 0, 0.2, 0.3]: linear-interpolation quartiles
-    assert rows["start_gap_q25"] == 0.0
-    assert rows["start_gap_q50"] == pytest.approx(0.1)
-    assert rows["start_gap_q75"] == pytest.approx(0.225)
     assert start_rows([SimpleNamespace(start_gap=None, sim_failed=np.array([True]))], (0.5,)) == []
+    static = {r["metric"] for r in start_rows(results[2:3], (0.5,))}
+    assert "start_intersects" in static and not any(m.startswith("sim_") for m in static)

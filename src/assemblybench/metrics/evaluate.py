@@ -171,8 +171,8 @@ def evaluate_tables(gts: list[GroundTruth], predictions: pd.DataFrame, rollouts:
 
     With rollouts, `simulated` names the assemblies that were simulated (None: all of
     them): only those enter the simulated metrics, and one of them without rollout rows
-    counts as failed. With `meshes` (``dataset_meshes``) the simulated assemblies also get
-    the start gaps of their commanded trajectories (``start_clearance``).
+    counts as failed. With `meshes` (``dataset_meshes``) every assembly also gets the start
+    gaps of its predicted trajectories (``start_clearance``).
     """
     if variants is None:
         variants = sorted(predictions.groupby(["variant", "setting"]).groups)
@@ -205,7 +205,7 @@ def evaluate_tables(gts: list[GroundTruth], predictions: pd.DataFrame, rollouts:
                 failures += rfails
                 failed = ~np.isfinite(executed).all(axis=(1, 2)) | blown_up_parts(gt, rows)
             results.append(evaluate_assembly(gt, poses, steps if setting == "standard" else None, cfg, executed, failed))
-            if executed is not None and meshes is not None:
+            if meshes is not None:
                 # the simulator's order: a part's start meets the parts predicted at earlier steps
                 results[-1].start_gap = start_gaps(meshes(gt), poses, steps, gt.scale)
         frames.append(metric_rows(results, cfg, variant, setting, seed))

@@ -18,8 +18,8 @@ Metric names (aggregate rows leave assembly_id/part_id/step/k/category null):
   executed final pose, ``final_pose.seat_distances``, also for a blown-up
   rollout; +inf where the poses are unusable) and ``sim_seated`` (0 where failed);
   ``start_gap`` (``start_clearance``: the commanded start's distance to the
-  parts placed before it, 0 where it intersects one; every simulated part but
-  the first) where measured.
+  parts placed before it, 0 where it intersects one; every part but the first)
+  where measured.
 - per assembly (assembly_id): ``kd`` and ``kd_plain`` (standard setting only),
   ``scd``, ``pa``, ``sr``, ``n_steps``, with rollouts ``sim_pa``, ``sim_sr``,
   ``seated_pa``, ``seated_sr``.
@@ -31,11 +31,13 @@ Metric names (aggregate rows leave assembly_id/part_id/step/k/category null):
   rollouts as +inf), ``acd_q25/q50/q75``, ``fcd_q25/q50/q75`` (over all simulated parts, a
   failed rollout as +inf), ``acd_q25_executed`` ... ``fcd_q75_executed`` (the
   same, a blown-up rollout scored on its executed poses), ``n_failed_rollouts``,
-  ``n_sim_assemblies``; where the start gaps were measured (``start_clearance``),
-  ``n_checked_starts`` (simulated parts placed after the first),
-  ``n_intersecting_starts``, ``start_intersects`` (their share), the failure
-  shares ``sim_failed_intersecting_start`` and ``sim_failed_clear_start``, and
-  ``start_gap_q25/q50/q75``.
+  ``n_sim_assemblies``.
+- aggregate, where the start gaps were measured (``start_clearance``):
+  ``n_checked_starts`` (parts placed after the first), ``n_intersecting_starts``,
+  ``start_intersects`` (their share) and ``start_gap_q25/q50/q75`` over every
+  evaluated assembly; with rollouts, over the simulated ones,
+  ``n_sim_checked_starts``, ``sim_start_intersects`` and the failure shares
+  ``sim_failed_intersecting_start`` and ``sim_failed_clear_start``.
 - per category (category): ``n_parts``, ``pa``, and with rollouts ``macd``,
   ``mfcd`` (failed rollouts +inf), ``macd_executed``, ``mfcd_executed``,
   ``sim_pa`` (pooled over that category's parts).
@@ -187,22 +189,30 @@ def evaluate_assembly(gt: GroundTruth, pred_trajectories: np.ndarray, pred_steps
     return result
 
 
-def start_rows(sim_results: list[AssemblyResult], quartiles) -> list[dict]:
-    """Aggregate rows on the rollouts' commanded starts (``start_clearance``): how many intersect
-    the parts placed before them, and how often a rollout fails from an intersecting or a clear start."""
-    checked = [r for r in sim_results if r.start_gap is not None]
+def start_rows(results: list[AssemblyResult], quartiles) -> list[dict]:
+    """Aggregate rows on the commanded starts (``start_clearance``) of the assemblies where they were
+    measured: how many intersect the parts placed before them (a static property of the
+    prediction, so over every evaluated assembly), and over the simulated ones how often a
+    rollout fails from an intersecting and from a clear start."""
+    checked = [r for r in results if r.start_gap is not None]
     if not checked:
         return []
     gap = np.concatenate([r.start_gap for r in checked])
-    failed = np.concatenate([r.sim_failed for r in checked])
     moving = np.isfinite(gap)
-    inside, clear = moving & (gap <= 0), moving & (gap > 0)
-    rows = [_row("n_checked_starts", moving.sum()), _row("n_intersecting_starts", inside.sum()),
-            _row("start_intersects", inside.sum() / moving.sum() if moving.any() else np.nan),
-            _row("sim_failed_intersecting_start", failed[inside].mean() if inside.any() else np.nan),
-            _row("sim_failed_clear_start", failed[clear].mean() if clear.any() else np.nan)]
+    rows = [_row("n_checked_starts", moving.sum()), _row("n_intersecting_starts", (moving & (gap <= 0)).sum()),
+            _row("start_intersects", np.mean(gap[moving] <= 0) if moving.any() else np.nan)]
     for q, v in zip(quartiles, quantiles(gap[moving], quartiles)):
         rows.append(_row(f"start_gap_q{round(q * 100)}", v))
+    simulated = [r for r in checked if r.sim_failed is not None]
+    if simulated:
+        gap = np.concatenate([r.start_gap for r in simulated])
+        failed = np.concatenate([r.sim_failed for r in simulated])
+        moving = np.isfinite(gap)
+        inside, clear = moving & (gap <= 0), moving & (gap > 0)
+        rows += [_row("n_sim_checked_starts", moving.sum()),
+                 _row("sim_start_intersects", inside.sum() / moving.sum() if moving.any() else np.nan),
+                 _row("sim_failed_intersecting_start", failed[inside].mean() if inside.any() else np.nan),
+                 _row("sim_failed_clear_start", failed[clear].mean() if clear.any() else np.nan)]
     return rows
 
 
@@ -266,7 +276,6 @@ def metric_rows(results: list[AssemblyResult], cfg: MetricsConfig, variant: str,
         for q, v in zip(cfg.quartiles, quantiles(seat, cfg.quartiles)):
             rows.append(_row(f"seat_dist_q{round(q * 100)}", v))
         rows.append(_row("n_failed_rollouts", np.concatenate([r.sim_failed for r in sim_results]).sum()))
-        rows += start_rows(sim_results, cfg.quartiles)
         rows.append(_row("n_sim_assemblies", len(sim_results)))
         # per category over the simulated assemblies' parts
         sim_categories = np.concatenate([r.gt.categories for r in sim_results])
@@ -291,6 +300,8 @@ def metric_rows(results: list[AssemblyResult], cfg: MetricsConfig, variant: str,
         q = per_frame_bands(np.concatenate(errs), cfg.quartiles)
         for qi, qv in enumerate(cfg.quartiles):
             rows += [_row(f"trans_err_{name}_q{round(qv * 100)}", q[qi, k], k=k) for k in range(q.shape[1])]
+
+    rows += start_rows(results, cfg.quartiles)
 
     frame = pd.DataFrame(rows)
     frame.insert(0, "setting", setting)

@@ -23,13 +23,14 @@ TABLES = {
     "rollout_starts": ("Where rollouts fail: intersecting starts", "Beyond the paper. A rollout starts the moving part "
                        "at the first pose of its commanded trajectory, among the parts of earlier steps fixed at their "
                        "final poses; a start whose mesh intersects them is pushed out at once, mostly far beyond the "
-                       "command, and the rollout fails. Simulated steps: every simulated part but the first of its "
-                       "assembly. Start inside: the share of them whose start intersects an earlier part (FCL, exact "
-                       "meshes). Failed: the share of those rollouts, and of those with a clear start, that failed (blew up or "
-                       "had no usable poses). "
-                       "Start gap: quartiles of the distance from the start to the nearest earlier part, in % of "
-                       "the assembly's longest side, 0 for a start that touches or intersects one. Ground truth: the dataset's true "
-                       "trajectories (the planner's disassembly ends once the part is free)."),
+                       "command, and the rollout fails. Steps: every part but the first of its assembly, all test "
+                       "assemblies (a static check of the prediction, FCL on the exact meshes). Start inside: the "
+                       "share of them whose start intersects an earlier part. Start gap: quartiles of the distance "
+                       "from the start to the nearest earlier part, in % of the assembly's longest side, 0 for a start "
+                       "that touches or intersects one. Simulated: the same share over the simulated steps, and the "
+                       "share of those rollouts, from an intersecting and from a clear start, that failed (blew up or "
+                       "had no usable poses). Ground truth: the dataset's true trajectories on the simulated "
+                       "assemblies (the planner's disassembly ends once the part is free)."),
     "per_category": ("Per trajectory category", "Simulation protocol: median ACD, median FCD (failed rollouts as inf) and "
                      "simulated PA, AssemblyDyno vs ManualPA and the sanity baselines; ours (paper)."),
     "loss_ablation": ("Loss ablations and sensitivity (GT part order)", "ours (paper); mACD / mFCD are the median ACD / FCD, "

@@ -311,13 +311,15 @@ def simulator_table(gt_sim: pd.DataFrame | None, exceptions: pd.DataFrame | None
 
 
 _START_COLUMNS = {
-    "n_checked_starts": "Simulated steps",
+    "n_checked_starts": "Steps",
     "start_intersects": "Start inside placed parts (%)",
-    "sim_failed_intersecting_start": "Failed, start inside (%)",
-    "sim_failed_clear_start": "Failed, start clear (%)",
     "start_gap_q25": "Start gap 25% (% size)",
     "start_gap_q50": "Start gap 50% (% size)",
     "start_gap_q75": "Start gap 75% (% size)",
+    "n_sim_checked_starts": "Simulated steps",
+    "sim_start_intersects": "Simulated: start inside (%)",
+    "sim_failed_intersecting_start": "Failed, start inside (%)",
+    "sim_failed_clear_start": "Failed, start clear (%)",
 }
 GROUND_TRUTH_LABEL = "Ground truth (replayed)"
 
