@@ -22,6 +22,9 @@ def test_summary_reads_aggregates_and_bootstraps_assemblies():
     s = summarise(metrics("m", [0.0, 0.5, 1.0, 0.5]), n_resamples=200)
     assert s["pa"] == pytest.approx(0.5) and s["scd"] == 0.02 and s["n_assemblies"] == 4
     assert 0.0 <= s["pa_lo"] <= 0.5 <= s["pa_hi"] <= 1.0
+    assert math.isnan(s["start_intersects"])  # not measured
+    measured = pd.concat([metrics("m", [1.0]), metrics("m", [1.0]).iloc[:1].assign(metric="start_intersects", value=0.25)])
+    assert summarise(measured, n_resamples=20)["start_intersects"] == 0.25
     with pytest.raises(ValueError, match="standard"):
         summarise(metrics("m", [1.0]), setting="standard")
 

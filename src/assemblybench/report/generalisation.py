@@ -24,7 +24,8 @@ SUMMARY = ("pa", "sr", "scd")
 
 def summarise(metrics: pd.DataFrame, setting: str = "gt_order", level: float = 0.95, n_resamples: int = 1000,
               seed: int = 0) -> dict[str, float]:
-    """PA, SR, SCD of one METRICS table in `setting`, with a bootstrap interval of PA and the assembly count."""
+    """PA, SR, SCD of one METRICS table in `setting`, with a bootstrap interval of PA and the assembly count,
+    and the share of starts inside placed parts (``metrics.start_clearance``; NaN where not measured)."""
     m = metrics[metrics.setting == setting]
     if m.empty:
         raise ValueError(f"no {setting} rows in the metrics table")
@@ -35,7 +36,8 @@ def summarise(metrics: pd.DataFrame, setting: str = "gt_order", level: float = 0
         raise ValueError(f"the metrics table has no aggregate {missing} rows")
     per_assembly = m[m.assembly_id.notna() & m.part_id.isna() & m.step.isna() & (m.metric == "pa")].value.to_numpy()
     lo, hi = bootstrap_interval(per_assembly, level, n_resamples, seed) if len(per_assembly) else (np.nan, np.nan)
-    return {**{k: float(values[k]) for k in SUMMARY}, "pa_lo": lo, "pa_hi": hi, "n_assemblies": len(per_assembly)}
+    return {**{k: float(values[k]) for k in SUMMARY}, "pa_lo": lo, "pa_hi": hi, "n_assemblies": len(per_assembly),
+            "start_intersects": float(values.get("start_intersects", np.nan))}
 
 
 def fit_table(train: dict[str, pd.DataFrame], test: dict[str, pd.DataFrame], **kw) -> pd.DataFrame:
@@ -50,7 +52,7 @@ def fit_table(train: dict[str, pd.DataFrame], test: dict[str, pd.DataFrame], **k
 
 def scaling_table(runs: list[tuple[int, str, pd.DataFrame]], **kw) -> pd.DataFrame:
     """``runs``: (n_train, variant, METRICS of its test predictions) -> the data_scaling table
-    (columns n_train, variant, setting, pa, sr, scd, pa_lo, pa_hi, n_assemblies)."""
+    (columns n_train, variant, setting, pa, sr, scd, pa_lo, pa_hi, n_assemblies, start_intersects)."""
     rows = [{"n_train": n, "variant": v, "setting": "gt_order", **summarise(m, **kw)} for n, v, m in runs]
     return pd.DataFrame(rows).sort_values(["variant", "n_train"], ignore_index=True)
 

@@ -146,6 +146,8 @@ def scaling_table(frame: pd.DataFrame) -> pd.DataFrame:
         out["PA 95 % CI"] = [f"[{lo}, {hi}]" for lo, hi in zip(percent(frame.pa_lo), percent(frame.pa_hi))]
     out["SR (%)"] = percent(frame.sr)
     out["SCD (1e-3)"] = [f"{1e3 * v:.2f}" for v in frame.scd]
+    if "start_intersects" in frame and frame.start_intersects.notna().any():
+        out["starts inside placed parts (%)"] = percent(frame.start_intersects)
     # pa_<baseline>: the no-model reference a row should beat
     for column in (c for c in frame.columns if c.startswith("pa_") and c not in ("pa_lo", "pa_hi")):
         out[f"{column[3:]} PA (%)"] = percent(frame[column])
