@@ -79,3 +79,25 @@ def test_start_rows_count_by_hand():
     assert start_rows([SimpleNamespace(start_gap=None, sim_failed=np.array([True]))], (0.5,)) == []
     static = {r["metric"] for r in start_rows(results[2:3], (0.5,))}
     assert "start_intersects" in static and not any(m.startswith("sim_") for m in static)
+
+
+def test_a_real_automate_plug_intersects_when_shifted_sideways_in_its_socket_and_is_clear_above_it():
+    import json
+
+    from conftest import REAL_ASSEMBLIES as REAL
+
+    socket = trimesh.load(REAL / "automate_00007" / "asset_socket.obj", force="mesh")
+    plug = trimesh.load(REAL / "automate_00007" / "asset_plug.obj", force="mesh")
+    lift = json.loads((REAL / "automate_disassembly_dist.json").read_text())["asset_00007"]
+    scale = 1.0 / np.ptp(trimesh.util.concatenate([socket, plug]).bounds, axis=0).max()
+    # 3 mm off its axis, in the socket; assembled (the CAD's fit clearance); lifted out twice the exit distance
+    for offset, intersects in (([0.003, 0, 0], True), ([0, 0, 0], False), ([0, 0, 2 * lift], False)):
+        trajectories = np.stack([still(0, 0, 0), path(offset, [0, 0, 0])])
+        gaps = start_gaps([socket, plug], trajectories, np.array([0, 1.0]), scale)
+        assert (gaps[1] == 0.0) == intersects, offset
+        if not intersects:  # the distance trimesh's collision manager finds, in normalised units
+            manager = trimesh.collision.CollisionManager()
+            manager.add_object("socket", socket)
+            moved = plug.copy()
+            moved.apply_translation(offset)
+            assert gaps[1] == pytest.approx(scale * manager.min_distance_single(moved), rel=1e-6)
