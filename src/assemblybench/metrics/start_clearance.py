@@ -27,6 +27,7 @@ import trimesh
 
 from ..baselines.fcl_scene import bvh_model, fcl_transform
 
+
 def gap(moving: fcl.CollisionObject, fixed: fcl.CollisionObject) -> float:
     """Distance between two posed meshes; 0 where they touch or intersect."""
     if fcl.collide(moving, fixed, fcl.CollisionRequest(), fcl.CollisionResult()):
