@@ -6,8 +6,8 @@ that intersects them is no motion the simulator can execute: contact pushes the
 part out at once, mostly far beyond its command, and the rollout is flagged as
 blown up. The true trajectories start clear, since the planner's disassembly
 ends once the part is free; a predicted start is clear only where it and the
-earlier parts' final poses are accurate to within that clearance. The signed
-gap tells a rollout that failed at its start from one that failed on its way.
+earlier parts' final poses are accurate to within that clearance. The gap
+tells a rollout that failed at its start from one that failed on its way.
 
 Gap, normalised units (the assembly's longest side = 1): the smallest distance
 between the moving part's mesh at its start pose and the mesh of any earlier
