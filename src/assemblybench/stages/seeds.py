@@ -35,7 +35,7 @@ def run_seeds_table(args) -> None:
         f"Every seed trains the trajectory model again (initial weights, dropout, batch order, the points drawn "
         f"per part); the test inputs and the order model stay those of the default run. Sample standard "
         f"deviation over the seeds; the paired difference compares two variants trained with the same seed. "
-        f"Starts inside placed parts: the share of simulated steps whose commanded start intersects a part placed "
+        f"Starts inside placed parts: the share of test steps whose commanded start intersects a part placed "
         f"before it (most of those rollouts fail; table rollout_starts).\n\n"
         + seeds_markdown(table, summary, args.reference, kw["level"]))
     seeds_figure(table, Path(args.figure))
