@@ -5,11 +5,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from assemblybench.report.seeds import seed_summary, seed_table, seeds_figure, seeds_markdown
+from assemblybench.report.seeds import paired_assemblies, seed_summary, seed_table, seeds_figure, seeds_markdown, sign_test
 
 
-def metrics(variant, pa_per_assembly, sim_pa=None, sim_sr=None, setting="gt_order"):
-    """A METRICS-shaped frame: aggregate pa/sr/scd (and sim) rows and per-assembly pa rows."""
+def metrics(variant, pa_per_assembly, sim_pa=None, sim_sr=None, setting="gt_order", per_assembly_sim=None):
+    """A METRICS-shaped frame: aggregate pa/sr/scd (and sim) rows and per-assembly pa rows;
+    per_assembly_sim [(sim_pa, sim_sr), ...] adds per-assembly simulated rows."""
     agg = [("pa", float(np.mean(pa_per_assembly))), ("sr", 0.0), ("scd", 0.01)]
     if sim_pa is not None:
         agg += [("sim_pa", sim_pa), ("sim_sr", sim_sr), ("n_sim_assemblies", 2.0), ("start_intersects", 0.25)]
@@ -17,6 +18,9 @@ def metrics(variant, pa_per_assembly, sim_pa=None, sim_sr=None, setting="gt_orde
                  category=None) for m, v in agg]
     rows += [dict(variant=variant, setting=setting, metric="pa", value=float(v), assembly_id=f"a{i}", part_id=None,
                   step=None, k=None, category=None) for i, v in enumerate(pa_per_assembly)]
+    for i, values in enumerate(per_assembly_sim or []):
+        rows += [dict(variant=variant, setting=setting, metric=m, value=float(v), assembly_id=f"a{i}", part_id=None,
+                      step=None, k=None, category=None) for m, v in zip(("sim_pa", "sim_sr"), values)]
     return pd.DataFrame(rows)
 
 
@@ -96,7 +100,38 @@ def test_the_seeds_table_command_writes_tables_and_figure(tmp_path):
     assert "on 2 assemblies, simulated metrics on all of them" in (out / "seeds.md").read_text()
     assert pd.read_csv(out / "seeds.csv").shape[0] == 6
     assert pd.read_csv(out / "seeds_summary.csv").set_index("variant").loc["ablation", "pa_ahead"] == 2
+    assert pd.read_csv(out / "seeds_pairs.csv").set_index("variant").loc["ablation", "n_pairs"] == 6
     assert (tmp_path / "figures" / "seeds.png").exists()
     with pytest.raises(ValueError, match="SEED:VARIANT=PATH"):
         main(["seeds-table", "--run", f"x:full={tmp_path / 'full_0.parquet'}", "--reference", "full", "--out-md",
               str(out / "a.md"), "--out-csv", str(out / "a.csv"), "--figure", str(tmp_path / "a"), "--config", "{}"])
+
+
+def test_sign_test_by_hand():
+    # 1 win, 5 losses: P(X <= 1) = (1 + 6) / 64 on each side
+    assert sign_test(1, 5) == pytest.approx(14 / 64)
+    assert sign_test(5, 1) == sign_test(1, 5)
+    assert sign_test(3, 3) == 1.0 and sign_test(0, 0) == 1.0
+    assert sign_test(0, 6) == pytest.approx(2 / 64)
+
+
+def test_paired_assemblies_pool_seeds_and_assemblies():
+    # seed 0: full sim PA (1, 0.5), SR (1, 0); ablation (0.5, 0.5), SR (0, 0)
+    # seed 1: full (0, 1), SR (0, 1);          ablation (0.5, 1), SR (1, 1); seed 2 only for full: left out
+    runs = [(0, "full", metrics("full", [1.0, 0.5], 0.75, 0.5, per_assembly_sim=[(1.0, 1), (0.5, 0)])),
+            (1, "full", metrics("full", [0.5, 0.5], 0.5, 0.5, per_assembly_sim=[(0.0, 0), (1.0, 1)])),
+            (2, "full", metrics("full", [0.0, 0.0], 0.0, 0.0, per_assembly_sim=[(0.0, 0), (0.0, 0)])),
+            (0, "ablation", metrics("ablation", [0.5, 0.5], 0.5, 0.0, per_assembly_sim=[(0.5, 0), (0.5, 0)])),
+            (1, "ablation", metrics("ablation", [0.5, 0.0], 0.75, 1.0, per_assembly_sim=[(0.5, 1), (1.0, 1)]))]
+    pairs = paired_assemblies(runs, "full", n_resamples=200).set_index("variant")
+    row = pairs.loc["ablation"]
+    assert row.n_pairs == 4 and row.n_sim_pairs == 4
+    # PA differences: +0.5, 0, 0, +0.5 -> mean 0.25; sim PA: +0.5, 0, -0.5, 0 -> mean 0
+    assert row.pa_diff == pytest.approx(0.25) and row.sim_pa_diff == pytest.approx(0.0)
+    assert row.pa_diff_lo <= 0.25 <= row.pa_diff_hi and row.pa_diff_lo >= 0.0
+    # SR: full only on (0, a0); ablation only on (1, a0)
+    assert (row.sim_sr_only_reference, row.sim_sr_only_model) == (1, 1) and row.sim_sr_sign_p == 1.0
+    assert "full" not in pairs.index
+    text = seeds_markdown(seed_table(runs, n_resamples=20), seed_summary(seed_table(runs, n_resamples=20), "full"),
+                          "full", pairs=pairs.reset_index())
+    assert "| ablation | 4 | +25.0 [" in text and "| 4 | +0.0 [" in text and "| 1 | 1 | 1.00 |" in text

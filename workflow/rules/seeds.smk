@@ -176,6 +176,7 @@ rule seeds_table:
         md=f"{RESULTS}/tables/seeds.md",
         csv=f"{RESULTS}/tables/seeds.csv",
         summary=f"{RESULTS}/tables/seeds_summary.csv",
+        pairs=f"{RESULTS}/tables/seeds_pairs.csv",
         png=f"{RESULTS}/figures/seeds.png",
         pdf=f"{RESULTS}/figures/seeds.pdf",
     log:

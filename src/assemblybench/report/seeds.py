@@ -12,16 +12,23 @@ main comparison again with other seeds and scores every model in one setting:
   successes a count says more than a mean and sd of percentages), and against a reference
   variant the paired differences (same seed, same test assemblies): their mean and in how
   many seeds the reference is ahead;
-* ``seeds_markdown`` and ``seeds_figure``: the two for people.
+* ``paired_assemblies``: against the reference, every (seed, test assembly) the two share
+  as one pair: the mean paired difference of PA and sim PA with a percentile-bootstrap
+  interval over the pairs, and the simulated successes of one model but not the other with
+  an exact two-sided sign test on them (more pairs than seeds, so narrower than the seeds'
+  spread where the models differ assembly by assembly);
+* ``seeds_markdown`` and ``seeds_figure``: the tables and the figure for people.
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from ..metrics.stats import bootstrap_interval
 from .generalisation import summarise, write_figure
 
 SIMULATED = ("sim_pa", "sim_sr", "start_intersects")  # the last: starts inside placed parts (metrics.start_clearance)
@@ -83,12 +90,66 @@ def seed_summary(table: pd.DataFrame, reference: str) -> pd.DataFrame:
     return summary.astype({c: "Int64" for c in counts})  # counts stay integers beside the reference's blanks
 
 
+def _per_assembly(metrics: pd.DataFrame, setting: str, name: str) -> pd.Series:
+    """Per-assembly values of one metric (assembly_id set, no part / step / k / category)."""
+    m = metrics[(metrics.setting == setting) & (metrics.metric == name) & metrics.assembly_id.notna()]
+    m = m[m.part_id.isna() & m.step.isna() & m.k.isna() & m.category.isna()]
+    return m.set_index("assembly_id").value.astype(float)
+
+
+def sign_test(wins: int, losses: int) -> float:
+    """Exact two-sided sign test: the chance of a split at least this uneven if either side were as
+    likely to win each untied pair; 1.0 for no untied pair."""
+    n = wins + losses
+    if n == 0:
+        return 1.0
+    tail = sum(math.comb(n, k) for k in range(min(wins, losses) + 1)) / 2 ** n
+    return min(1.0, 2 * tail)
+
+
+def paired_assemblies(runs: list[tuple[int, str, pd.DataFrame]], reference: str, setting: str = "gt_order",
+                      level: float = 0.95, n_resamples: int = 1000, seed: int = 0) -> pd.DataFrame:
+    """Per variant but `reference`: the (seed, assembly) pairs it shares with the reference
+    (``n_pairs``, ``n_sim_pairs`` where both were simulated), the mean paired difference
+    reference - variant of PA and sim PA (``pa_diff``, ``sim_pa_diff``) with bootstrap bounds
+    (``_lo``, ``_hi``), the assemblies only the reference / only the variant assembled in
+    simulation (``sim_sr_only_reference``, ``sim_sr_only_model``) and the sign test on them
+    (``sim_sr_sign_p``)."""
+    values = {(s, v): {m: _per_assembly(metrics, setting, m) for m in ("pa", "sim_pa", "sim_sr")} for s, v, metrics in runs}
+    rows = []
+    for variant in dict.fromkeys(v for _, v, _ in runs):
+        if variant == reference:
+            continue
+        row = {"variant": variant}
+        for m in ("pa", "sim_pa", "sim_sr"):
+            pairs = [values[(s, reference)][m].align(values[(s, v)][m], join="inner")
+                     for s, v in values if v == variant and (s, reference) in values]
+            ref = np.concatenate([a.to_numpy() for a, _ in pairs]) if pairs else np.array([])
+            other = np.concatenate([b.to_numpy() for _, b in pairs]) if pairs else np.array([])
+            if m == "pa":
+                row["n_pairs"] = len(ref)
+            if m == "sim_pa":
+                row["n_sim_pairs"] = len(ref)
+            if m == "sim_sr":
+                row["sim_sr_only_reference"] = int(np.sum((ref == 1) & (other == 0)))
+                row["sim_sr_only_model"] = int(np.sum((ref == 0) & (other == 1)))
+                row["sim_sr_sign_p"] = sign_test(row["sim_sr_only_reference"], row["sim_sr_only_model"])
+                continue
+            diff = ref - other
+            row[f"{m}_diff"] = float(np.mean(diff)) if len(diff) else float("nan")
+            row[f"{m}_diff_lo"], row[f"{m}_diff_hi"] = bootstrap_interval(diff, level, n_resamples, seed)
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
 def _pct(value: float) -> str:
     return f"{100 * value:.1f}" if np.isfinite(value) else "-"
 
 
-def seeds_markdown(table: pd.DataFrame, summary: pd.DataFrame, reference: str, level: float = 0.95) -> str:
-    """The per-seed table, then the summary with the paired differences against `reference`."""
+def seeds_markdown(table: pd.DataFrame, summary: pd.DataFrame, reference: str, level: float = 0.95,
+                   pairs: pd.DataFrame | None = None) -> str:
+    """The per-seed table, the summary with the paired differences against `reference`, and
+    (given `pairs`, ``paired_assemblies``) the comparison over (seed, assembly) pairs."""
     lines = [f"| Model | seed | PA (%) [{level:.0%} CI] | SR (%) | SCD (1e-3) | sim PA (%) | sim SR (%) | "
              "starts inside placed parts (%) |",
              "|---|---|---|---|---|---|---|---|"]
@@ -110,6 +171,16 @@ def seeds_markdown(table: pd.DataFrame, summary: pd.DataFrame, reference: str, l
         pooled = "-" if pd.isna(r["sim_assemblies"]) else f"{r['sim_successes']} of {r['sim_assemblies']}"
         lines.append(f"| {r['variant']} | {r['seeds']} | " + " | ".join(spread) + " | " + " | ".join(gaps)
                      + f" | {pooled} |")
+    if pairs is not None and len(pairs):
+        lines += ["", f"| {reference} - model | (seed, assembly) pairs | PA [{level:.0%} CI] (points) | "
+                  f"simulated pairs | sim PA [{level:.0%} CI] (points) | assembled in simulation by {reference} only | "
+                  "by the model only | sign test p |", "|---|---|---|---|---|---|---|---|"]
+        for r in pairs.to_dict("records"):
+            def diff(m):
+                return "-" if not np.isfinite(r[f"{m}_diff"]) else (
+                    f"{100 * r[f'{m}_diff']:+.1f} [{100 * r[f'{m}_diff_lo']:+.1f}, {100 * r[f'{m}_diff_hi']:+.1f}]")
+            lines.append(f"| {r['variant']} | {r['n_pairs']} | {diff('pa')} | {r['n_sim_pairs']} | {diff('sim_pa')} | "
+                         f"{r['sim_sr_only_reference']} | {r['sim_sr_only_model']} | {r['sim_sr_sign_p']:.2f} |")
     return "\n".join(lines) + "\n"
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..config import load_config
 from ..logs import log_to
-from ..report.seeds import seed_summary, seed_table, seeds_figure, seeds_markdown
+from ..report.seeds import paired_assemblies, seed_summary, seed_table, seeds_figure, seeds_markdown
 from .generalisation import _numbered_runs, _stats_kw
 
 log = logging.getLogger(__name__)
@@ -17,11 +17,14 @@ log = logging.getLogger(__name__)
 def run_seeds_table(args) -> None:
     log_to(args.log)
     kw = _stats_kw(load_config(args.config))
-    table = seed_table(_numbered_runs(args.run, "SEED"), args.setting, **kw)
+    runs = _numbered_runs(args.run, "SEED")
+    table = seed_table(runs, args.setting, **kw)
     summary = seed_summary(table, args.reference)
+    pairs = paired_assemblies(runs, args.reference, args.setting, **kw)
     Path(args.out_csv).parent.mkdir(parents=True, exist_ok=True)
     table.to_csv(args.out_csv, index=False)
     summary.to_csv(Path(args.out_csv).with_name(Path(args.out_csv).stem + "_summary.csv"), index=False)
+    pairs.to_csv(Path(args.out_csv).with_name(Path(args.out_csv).stem + "_pairs.csv"), index=False)
     n_test = int(table.n_assemblies.max())
     n_sim = table.n_sim_assemblies.max()
     if n_sim != n_sim:  # NaN: no run was simulated
@@ -34,10 +37,11 @@ def run_seeds_table(args) -> None:
         f"Training seeds, {args.setting} setting, test split: static metrics on {n_test} assemblies, {sim}. "
         f"Every seed trains the trajectory model again (initial weights, dropout, batch order, the points drawn "
         f"per part); the test inputs and the order model stay those of the default run. Sample standard "
-        f"deviation over the seeds; the paired difference compares two variants trained with the same seed. "
+        f"deviation over the seeds; the paired difference compares two variants trained with the same seed, and "
+        f"the last table pools every (seed, test assembly) pair of the two (bootstrap over the pairs). "
         f"Starts inside placed parts: the share of test steps whose commanded start intersects a part placed "
         f"before it (most of those rollouts fail; table rollout_starts).\n\n"
-        + seeds_markdown(table, summary, args.reference, kw["level"]))
+        + seeds_markdown(table, summary, args.reference, kw["level"], pairs))
     seeds_figure(table, Path(args.figure))
     log.info("seeds: %d runs of %d variants -> %s, %s.png", len(table), table.variant.nunique(), args.out_md, args.figure)
 
