@@ -5,7 +5,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from assemblybench.report.seeds import paired_assemblies, seed_summary, seed_table, seeds_figure, seeds_markdown, sign_test
+from assemblybench.report.seeds import (
+    paired_assemblies,
+    seed_summary,
+    seed_table,
+    seeds_figure,
+    seeds_markdown,
+    sign_test,
+)
 
 
 def metrics(variant, pa_per_assembly, sim_pa=None, sim_sr=None, setting="gt_order", per_assembly_sim=None):
