@@ -36,6 +36,12 @@ def test_fit_table_puts_train_beside_test():
     assert got[("m", "train")] == 1.0 and got[("m", "test")] == 0.25 and got[("b", "test")] == pytest.approx(0.2)
     text = fit_markdown(table)
     assert "| m | 100.0 [100.0, 100.0] | 25.0 [" in text and text.count("\n") == 4
+    assert "starts inside" not in text  # not measured: no columns for it
+    table.loc[table.split == "train", "start_intersects"] = 0.5
+    text = fit_markdown(table)
+    assert text.splitlines()[0].endswith("| train starts inside placed parts (%) | test starts inside placed parts (%) |")
+    assert text.splitlines()[1] == "|---" * 9 + "|"
+    assert text.splitlines()[2].endswith("| 50.0 | - |")
 
 
 def test_scaling_table_and_figure(tmp_path):

@@ -65,9 +65,14 @@ def percent_cell(value: float, lo: float | None = None, hi: float | None = None)
 
 
 def fit_markdown(table: pd.DataFrame, level: float = 0.95) -> str:
-    """Train beside test per variant: PA with its interval, SR, SCD x 1e3."""
-    lines = [f"| Model | train PA (%) [{level:.0%} CI] | test PA (%) [{level:.0%} CI] | train SR (%) | test SR (%) | "
-             "train SCD (1e-3) | test SCD (1e-3) |", "|---|---|---|---|---|---|---|"]
+    """Train beside test per variant: PA with its interval, SR, SCD x 1e3, and where the start
+    gaps were measured the share of starts inside placed parts."""
+    starts = "start_intersects" in table and table.start_intersects.notna().any()
+    header = (f"| Model | train PA (%) [{level:.0%} CI] | test PA (%) [{level:.0%} CI] | train SR (%) | test SR (%) | "
+              "train SCD (1e-3) | test SCD (1e-3) |")
+    if starts:
+        header += " train starts inside placed parts (%) | test starts inside placed parts (%) |"
+    lines = [header, "|---" * (9 if starts else 7) + "|"]
     for variant, rows in table.groupby("variant", sort=False):
         by = {r.split: r for r in rows.itertuples()}
         tr, te = by.get("train"), by.get("test")
@@ -77,10 +82,13 @@ def fit_markdown(table: pd.DataFrame, level: float = 0.95) -> str:
                 return "not run"
             if key == "pa":
                 return percent_cell(r.pa, r.pa_lo, r.pa_hi)
-            return percent_cell(getattr(r, key)) if key == "sr" else f"{1e3 * r.scd:.2f}"
+            return percent_cell(getattr(r, key)) if key in ("sr", "start_intersects") else f"{1e3 * r.scd:.2f}"
 
-        lines.append(f"| {variant} | {cell(tr, 'pa')} | {cell(te, 'pa')} | {cell(tr, 'sr')} | {cell(te, 'sr')} | "
-                     f"{cell(tr, 'scd')} | {cell(te, 'scd')} |")
+        line = (f"| {variant} | {cell(tr, 'pa')} | {cell(te, 'pa')} | {cell(tr, 'sr')} | {cell(te, 'sr')} | "
+                f"{cell(tr, 'scd')} | {cell(te, 'scd')} |")
+        if starts:
+            line += f" {cell(tr, 'start_intersects')} | {cell(te, 'start_intersects')} |"
+        lines.append(line)
     return "\n".join(lines) + "\n"
 
 

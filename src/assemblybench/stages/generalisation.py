@@ -59,7 +59,9 @@ def run_fit_table(args) -> None:
     Path(args.out_md).write_text(
         f"Static metrics, GT-order setting, on {n_train} assemblies of the training split (what the model fits; "
         f"a seeded subset when metrics.train_split_assemblies is set) and the {n_test} of the test split (what "
-        f"it generalises to); PA with a {kw['level']:.0%} percentile-bootstrap interval over assemblies.\n\n"
+        f"it generalises to); PA with a {kw['level']:.0%} percentile-bootstrap interval over assemblies. Starts "
+        f"inside placed parts: the share of steps whose predicted first pose intersects a part placed before it "
+        f"(table rollout_starts), a rollout's first obstacle.\n\n"
         + fit_markdown(table, kw["level"]))
     log.info("fit vs generalisation: %d variants -> %s", table.variant.nunique(), args.out_md)
 
