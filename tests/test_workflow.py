@@ -100,6 +100,13 @@ def test_tiny_config_runs_end_to_end(tiny_run):
     aggregate = metrics[metrics.assembly_id.isna() & metrics.category.isna() & metrics.step.isna() & metrics.k.isna()]
     values = dict(zip(aggregate.metric, aggregate.value))
     assert 0.0 <= values["pa"] <= 1.0 and 0.0 <= values["sim_pa"] <= 1.0
+    # every part but the first of each test assembly has its start checked against the parts before it
+    steps = pd.read_parquet(results / "dataset" / "steps.parquet")
+    split = pd.read_parquet(results / "dataset" / "assemblies.parquet").set_index("assembly_id").split
+    test_steps = steps[steps.assembly_id.map(split) == "test"]
+    assert values["n_checked_starts"] == len(test_steps) - test_steps.assembly_id.nunique()
+    assert 0.0 <= values["start_intersects"] <= 1.0
+    assert "Where rollouts fail" in (results / "tables" / "rollout_starts.md").read_text()
     # every rule left a log and a benchmark
     assert any((tmp_path / "logs" / "test").rglob("*.log"))
     assert any((tmp_path / "benchmarks" / "test").rglob("*.tsv"))
