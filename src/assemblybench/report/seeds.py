@@ -5,8 +5,8 @@ of the training itself. The seeds study (target ``seeds``) trains the variants o
 main comparison again with other seeds and scores every model in one setting:
 
 * ``seed_table``: one row per (variant, seed): static PA (with its bootstrap interval over
-  assemblies), SR and SCD, and simulated PA and SR and the share of rollouts that start
-  inside the parts placed before them where the setting was simulated;
+  assemblies), SR and SCD, simulated PA and SR where the setting was simulated, and the
+  share of starts inside the parts placed before them where it was measured;
 * ``seed_summary``: per variant the mean and the sample standard deviation over its seeds,
   the simulated successes pooled over the seeds (k of n simulated assemblies: at a few
   successes a count says more than a mean and sd of percentages), and against a reference
