@@ -51,3 +51,9 @@ def test_scaling_table_and_figure(tmp_path):
     assert table.pa.tolist() == pytest.approx([0.1, 0.3, 0.5])
     files = scaling_figure(table, {"mean_pose": 0.2}, tmp_path / "figures" / "data_scaling")
     assert all(f.stat().st_size > 1000 for f in files) and not math.isnan(table.pa_lo.iloc[0])
+    # with the start share measured: a third panel, so a wider figure
+    import matplotlib.image
+
+    table["start_intersects"] = [0.6, 0.55, 0.5]
+    wide = scaling_figure(table, {"mean_pose": 0.2}, tmp_path / "figures" / "data_scaling_starts")[0]
+    assert matplotlib.image.imread(wide).shape[1] > matplotlib.image.imread(files[0]).shape[1]

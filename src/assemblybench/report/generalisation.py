@@ -94,29 +94,37 @@ def fit_markdown(table: pd.DataFrame, level: float = 0.95) -> str:
 
 def scaling_figure(table: pd.DataFrame, baselines: dict[str, float], path_stem: Path) -> list[Path]:
     """Test PA (with its interval) and SCD against the number of training assemblies, log x;
-    the sanity baselines' test PA as horizontal lines. Writes <stem>.png and .pdf."""
+    the sanity baselines' test PA as horizontal lines; where it was measured, a third panel with
+    the share of starts inside placed parts. Writes <stem>.png and .pdf."""
     import matplotlib
     import matplotlib.ticker
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax_pa, ax_scd) = plt.subplots(1, 2, figsize=(9, 3.4))
+    starts = "start_intersects" in table and table.start_intersects.notna().any()
+    fig, axes = plt.subplots(1, 3 if starts else 2, figsize=(13 if starts else 9, 3.4))
+    ax_pa, ax_scd = axes[0], axes[1]
     for variant, rows in table.groupby("variant"):
         rows = rows.sort_values("n_train")
         line = ax_pa.plot(rows.n_train, 100 * rows.pa, marker="o", label=variant)[0]
         ax_pa.fill_between(rows.n_train, 100 * rows.pa_lo, 100 * rows.pa_hi, color=line.get_color(), alpha=0.15)
         ax_scd.plot(rows.n_train, 1e3 * rows.scd, marker="o", label=variant, color=line.get_color())
+        if starts:
+            axes[2].plot(rows.n_train, 100 * rows.start_intersects, marker="o", label=variant, color=line.get_color())
     for (name, pa), style in zip(sorted(baselines.items()), ("--", ":", "-.")):
         ax_pa.axhline(100 * pa, color="grey", linestyle=style, label=f"{name} (no model)")
     sizes = sorted(table.n_train.unique())
-    for ax, label in ((ax_pa, "test PA (%), GT order"), (ax_scd, "test SCD (1e-3), GT order")):
+    labels = ["test PA (%), GT order", "test SCD (1e-3), GT order", "starts inside placed parts (%)"]
+    for ax, label in zip(axes, labels):
         ax.set_xscale("log")
         ax.set_xticks(sizes, [str(n) for n in sizes])  # the sizes run, not powers of ten
         ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_xlabel("training assemblies")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
+    if starts:
+        axes[2].set_ylim(0, 100)
     ax_pa.legend(fontsize=7)
     fig.tight_layout()
     return write_figure(fig, path_stem)
