@@ -116,28 +116,29 @@ def paired_assemblies(runs: list[tuple[int, str, pd.DataFrame]], reference: str,
     simulation (``sim_sr_only_reference``, ``sim_sr_only_model``) and the sign test on them
     (``sim_sr_sign_p``)."""
     values = {(s, v): {m: _per_assembly(metrics, setting, m) for m in ("pa", "sim_pa", "sim_sr")} for s, v, metrics in runs}
+
+    def paired(variant: str, m: str) -> tuple[np.ndarray, np.ndarray]:
+        """The reference's and the variant's values of `m` on every (seed, assembly) both have."""
+        pairs = [values[(s, reference)][m].align(values[(s, v)][m], join="inner")
+                 for s, v in values if v == variant and (s, reference) in values]
+        if not pairs:
+            return np.array([]), np.array([])
+        return np.concatenate([a.to_numpy() for a, _ in pairs]), np.concatenate([b.to_numpy() for _, b in pairs])
+
     rows = []
     for variant in dict.fromkeys(v for _, v, _ in runs):
         if variant == reference:
             continue
         row = {"variant": variant}
-        for m in ("pa", "sim_pa", "sim_sr"):
-            pairs = [values[(s, reference)][m].align(values[(s, v)][m], join="inner")
-                     for s, v in values if v == variant and (s, reference) in values]
-            ref = np.concatenate([a.to_numpy() for a, _ in pairs]) if pairs else np.array([])
-            other = np.concatenate([b.to_numpy() for _, b in pairs]) if pairs else np.array([])
-            if m == "pa":
-                row["n_pairs"] = len(ref)
-            if m == "sim_pa":
-                row["n_sim_pairs"] = len(ref)
-            if m == "sim_sr":
-                row["sim_sr_only_reference"] = int(np.sum((ref == 1) & (other == 0)))
-                row["sim_sr_only_model"] = int(np.sum((ref == 0) & (other == 1)))
-                row["sim_sr_sign_p"] = sign_test(row["sim_sr_only_reference"], row["sim_sr_only_model"])
-                continue
-            diff = ref - other
+        for m, count in (("pa", "n_pairs"), ("sim_pa", "n_sim_pairs")):
+            diff = np.subtract(*paired(variant, m))
+            row[count] = len(diff)
             row[f"{m}_diff"] = float(np.mean(diff)) if len(diff) else float("nan")
             row[f"{m}_diff_lo"], row[f"{m}_diff_hi"] = bootstrap_interval(diff, level, n_resamples, seed)
+        ref, other = paired(variant, "sim_sr")
+        row["sim_sr_only_reference"] = int(np.sum((ref == 1) & (other == 0)))
+        row["sim_sr_only_model"] = int(np.sum((ref == 0) & (other == 1)))
+        row["sim_sr_sign_p"] = sign_test(row["sim_sr_only_reference"], row["sim_sr_only_model"])
         rows.append(row)
     return pd.DataFrame(rows)
 
