@@ -156,6 +156,9 @@ def test_evaluate_stage_end_to_end(tables):
     # gt_order: perfect, no ordering metric; the true starts checked statically (A's 2 bolts, B's plate), clear
     assert agg(m, "gt_order", "pa") == 1.0 and agg(m, "gt_order", "sr") == 1.0
     assert agg(m, "gt_order", "n_checked_starts") == 3 and agg(m, "gt_order", "start_intersects") == 0.0
+    # the true approaches themselves: the full reach from the true direction, for each of the 3 moving parts
+    assert agg(m, "gt_order", "n_approaches") == 3
+    assert agg(m, "gt_order", "approach_reach_q50") == pytest.approx(1.0) and agg(m, "gt_order", "approach_cos_q25") == pytest.approx(1.0)
     assert not ((m.setting == "gt_order") & (m.metric == "kd")).any()
 
     f = schema.read_table(failures_path(tables / "metrics.parquet"), schema.REJECTS)

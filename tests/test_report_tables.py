@@ -233,7 +233,7 @@ def test_full_fixture_through_every_table():
 def test_start_table_shows_shares_counts_and_gaps_with_the_replayed_truth_first():
     start = {"n_checked_starts": 296, "start_intersects": 0.7, "n_sim_checked_starts": 32, "sim_start_intersects": 0.6875,
              "sim_failed_intersecting_start": 0.90909, "sim_failed_clear_start": 0.1, "start_gap_q25": 0.0,
-             "start_gap_q50": 0.0, "start_gap_q75": 0.0328}
+             "start_gap_q50": 0.0, "start_gap_q75": 0.0328, "approach_reach_q50": 0.4651, "approach_cos_q50": 0.9083}
     metrics = {("assemblydyno", "gt_order"): metrics_frame("assemblydyno", "gt_order", start),
                ("manualpa", "gt_order"): metrics_frame("manualpa", "gt_order", {"pa": 0.4})}  # evaluated, no rollouts
     gt_sim = metrics_frame("ground_truth", "gt_order", {"n_checked_starts": 30, "start_intersects": 0.0,
@@ -252,6 +252,8 @@ def test_start_table_shows_shares_counts_and_gaps_with_the_replayed_truth_first(
     assert _cell(table, "Failed, start inside (%)", Model="AssemblyDyno", **gt) == "90.9"
     assert _cell(table, "Failed, start clear (%)", Model="AssemblyDyno", **gt) == "10.0"
     assert _cell(table, "Start gap 75% (% size)", Model="AssemblyDyno", **gt) == "3.3"
+    assert _cell(table, "Approach reach 50% (% of true)", Model="AssemblyDyno", **gt) == "46.5"
+    assert _cell(table, "Approach cosine 50%", Model="AssemblyDyno", **gt) == "0.91"
     assert _cell(table, "Start inside placed parts (%)", Model="ManualPA", **gt) == "n/a"
     assert _cell(table, "Simulated steps", Model="ManualPA", Setting=paper.SETTING_LABELS["standard"]) == "not run"
     # the truth once, then every main variant and sanity baseline in both settings

@@ -19,7 +19,9 @@ Metric names (aggregate rows leave assembly_id/part_id/step/k/category null):
   rollout; +inf where the poses are unusable) and ``sim_seated`` (0 where failed);
   ``start_gap`` (``start_clearance``: the commanded start's distance to the
   parts placed before it, 0 where it intersects one; every part but the first)
-  where measured.
+  where measured; ``approach_reach`` and ``approach_cos`` (``approach``: how far
+  along the true approach direction the predicted start lies, and the angle's
+  cosine; every part that truly moves).
 - per assembly (assembly_id): ``kd`` and ``kd_plain`` (standard setting only),
   ``scd``, ``pa``, ``sr``, ``n_steps``, with rollouts ``sim_pa``, ``sim_sr``,
   ``seated_pa``, ``seated_sr``.
@@ -38,6 +40,8 @@ Metric names (aggregate rows leave assembly_id/part_id/step/k/category null):
   evaluated assembly; with rollouts, over the simulated ones,
   ``n_sim_checked_starts``, ``sim_start_intersects`` and the failure shares
   ``sim_failed_intersecting_start`` and ``sim_failed_clear_start``.
+- aggregate: ``n_approaches`` (parts that truly move and have a prediction),
+  ``approach_reach_q25/q50/q75`` and ``approach_cos_q25/q50/q75`` over them.
 - per category (category): ``n_parts``, ``pa``, and with rollouts ``macd``,
   ``mfcd`` (failed rollouts +inf), ``macd_executed``, ``mfcd_executed``,
   ``sim_pa`` (pooled over that category's parts).
@@ -81,6 +85,7 @@ import numpy as np
 import pandas as pd
 
 from .breakdown import by_category, by_step_count, per_frame_bands
+from .approach import approach_agreement
 from .chamfer import missing_poses
 from .config import MetricsConfig
 from .final_pose import match_identical_parts, part_accuracy, seat_distances, shape_chamfer, success
@@ -122,6 +127,8 @@ class AssemblyResult:
     sim_failed: np.ndarray | None = None  # (N,) bool: blown up or missing, counts as wrong
     seat_dist: np.ndarray | None = None  # (N,) seat distance of the executed final pose (normalised units)
     kd_plain: float = float("nan")  # tau without identical-part matching
+    approach_reach: np.ndarray | None = None  # (N,) share of the true approach covered (approach); NaN: does not move
+    approach_cos: np.ndarray | None = None  # (N,) cosine of predicted and true approach
     start_gap: np.ndarray | None = None  # (N,) gap of the commanded start to earlier parts, 0: intersects (start_clearance); NaN: first part
 
     @property
@@ -171,6 +178,7 @@ def evaluate_assembly(gt: GroundTruth, pred_trajectories: np.ndarray, pred_steps
     scd = shape_chamfer(P, pred[:, -1], G[:, -1])
     part_cd, partner = match_identical_parts(P, pred[:, -1], G[:, -1], groups, cfg.match_clamp)
     result = AssemblyResult(gt=gt, pred_steps=pred_steps, kd=kd, kd_plain=kd_plain, scd=scd, part_cd=part_cd, trans_err_pred=translation_errors(pred, G, partner))
+    result.approach_reach, result.approach_cos = approach_agreement(pred, G, partner)
 
     if executed is not None:
         ex = norm.trajectories[2]
@@ -216,6 +224,19 @@ def start_rows(results: list[AssemblyResult], quartiles) -> list[dict]:
     return rows
 
 
+def approach_rows(results: list[AssemblyResult], quartiles) -> list[dict]:
+    """Quartiles of the approach reach and cosine (``approach``) over every part that truly moves."""
+    reach = np.concatenate([r.approach_reach for r in results if r.approach_reach is not None] or [np.zeros(0)])
+    cosine = np.concatenate([r.approach_cos for r in results if r.approach_cos is not None] or [np.zeros(0)])
+    known = np.isfinite(reach)
+    rows = [_row("n_approaches", known.sum())]
+    # a prediction that does not move at all has reach 0 and no cosine
+    for name, values in (("approach_reach", reach[known]), ("approach_cos", cosine[np.isfinite(cosine)])):
+        for q, v in zip(quartiles, quantiles(values, quartiles) if len(values) else [np.nan] * len(quartiles)):
+            rows.append(_row(f"{name}_q{round(q * 100)}", v))
+    return rows
+
+
 def _row(metric: str, value: float, **keys) -> dict:
     return {"metric": metric, "value": float(value), "assembly_id": keys.get("assembly_id"), "part_id": keys.get("part_id"), "step": keys.get("step"), "k": keys.get("k"), "category": keys.get("category")}
 
@@ -238,6 +259,8 @@ def metric_rows(results: list[AssemblyResult], cfg: MetricsConfig, variant: str,
             rows.append(_row("part_correct", ok[i], **keys))
             if r.pred_steps is not None:
                 rows.append(_row("pred_step", r.pred_steps[i], **keys))
+            if r.approach_reach is not None and np.isfinite(r.approach_reach[i]):
+                rows += [_row("approach_reach", r.approach_reach[i], **keys), _row("approach_cos", r.approach_cos[i], **keys)]
             if r.start_gap is not None and np.isfinite(r.start_gap[i]):
                 rows.append(_row("start_gap", r.start_gap[i], **keys))
             if r.acd is not None:
@@ -301,6 +324,7 @@ def metric_rows(results: list[AssemblyResult], cfg: MetricsConfig, variant: str,
         for qi, qv in enumerate(cfg.quartiles):
             rows += [_row(f"trans_err_{name}_q{round(qv * 100)}", q[qi, k], k=k) for k in range(q.shape[1])]
 
+    rows += approach_rows(results, cfg.quartiles)
     rows += start_rows(results, cfg.quartiles)
 
     frame = pd.DataFrame(rows)

@@ -29,7 +29,10 @@ TABLES = {
                        "from the start to the nearest earlier part, in % of the assembly's longest side, 0 for a start "
                        "that touches or intersects one. Simulated: the same share over the simulated steps, and the "
                        "share of those rollouts, from an intersecting and from a clear start, that failed (blew up or "
-                       "had no usable poses). Ground truth: the dataset's true trajectories on the simulated "
+                       "had no usable poses). Approach: the translation from a part's first to its last pose; reach is "
+                       "the share of the true approach the predicted one covers along the true direction (100 %: "
+                       "it starts as far out as the truth), cosine the angle between them, medians over the parts "
+                       "that truly move. Ground truth: the dataset's true trajectories on the simulated "
                        "assemblies (the planner's disassembly ends once the part is free)."),
     "per_category": ("Per trajectory category", "Simulation protocol: median ACD, median FCD (failed rollouts as inf) and "
                      "simulated PA, AssemblyDyno vs ManualPA and the sanity baselines; ours (paper)."),

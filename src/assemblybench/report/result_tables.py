@@ -320,14 +320,17 @@ _START_COLUMNS = {
     "sim_start_intersects": "Simulated: start inside (%)",
     "sim_failed_intersecting_start": "Failed, start inside (%)",
     "sim_failed_clear_start": "Failed, start clear (%)",
+    "approach_reach_q50": "Approach reach 50% (% of true)",
+    "approach_cos_q50": "Approach cosine 50%",
 }
 GROUND_TRUTH_LABEL = "Ground truth (replayed)"
 
 
 def start_table(metrics: MetricsTables, gt_sim: pd.DataFrame | None = None) -> pd.DataFrame:
     """Why rollouts fail (beyond the paper): how often a step's commanded start intersects the parts
-    placed before it (``metrics.start_clearance``), and how often a rollout fails from such a start
-    and from a clear one; every main variant and sanity baseline, the replayed true trajectories
+    placed before it (``metrics.start_clearance``), how often a rollout fails from such a start
+    and from a clear one, and how far out and from which side the predicted start lies against
+    the true one (``metrics.approach``, medians over the moving parts); every main variant and sanity baseline, the replayed true trajectories
     first. The start columns cover every evaluated assembly, the failure columns the simulated
     ones; a cell the run has no number for (not simulated, or evaluated without meshes) reads ``n/a``."""
     sources = [("gt_order", GROUND_TRUTH_LABEL, gt_sim[gt_sim.setting == "gt_order"] if gt_sim is not None else None)]
@@ -345,6 +348,8 @@ def start_table(metrics: MetricsTables, gt_sim: pd.DataFrame | None = None) -> p
                 row[header] = NOT_AVAILABLE
             elif metric.startswith("n_"):
                 row[header] = f"{int(value)}"
+            elif metric.startswith("approach_cos"):
+                row[header] = f"{value:.2f}"
             else:
                 row[header] = f"{display_value(metric, value):.1f}"
         rows.append(row)

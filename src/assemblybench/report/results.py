@@ -27,14 +27,16 @@ _CHAMFER = ("scd", "acd", "fcd", "macd", "mfcd", "part_cd")
 _SHARE = ("pa", "sr", "sim_pa", "sim_sr", "seated_pa", "seated_sr",
           "start_intersects", "sim_start_intersects", "sim_failed_intersecting_start", "sim_failed_clear_start")
 _PERCENT_OF_SIZE = ("seat_dist", "start_gap")  # normalised lengths shown in % of the assembly's longest side
+_PERCENT_OF_TRUE = ("approach_reach",)  # shares of the true approach (metrics.approach)
 
 
 def display_scale(metric: str) -> float:
-    """1e3 for chamfer distances, 100 for PA / SR and other shares and for seat distances and
-    start gaps (% of the assembly's longest side), 1 otherwise (KD, counts)."""
+    """1e3 for chamfer distances, 100 for PA / SR and other shares, for seat distances and
+    start gaps (% of the assembly's longest side) and for the approach reach (% of the true
+    approach), 1 otherwise (KD, cosines, counts)."""
     if metric.startswith(_CHAMFER):
         return 1e3
-    if metric in _SHARE or metric.startswith(_PERCENT_OF_SIZE) or metric.startswith(tuple(s + "_by_n_steps" for s in _SHARE)):
+    if metric in _SHARE or metric.startswith(_PERCENT_OF_SIZE + _PERCENT_OF_TRUE) or metric.startswith(tuple(s + "_by_n_steps" for s in _SHARE)):
         return 100.0
     return 1.0
 
