@@ -22,7 +22,8 @@ def test_reach_is_the_share_of_the_true_approach_covered_along_its_direction():
     pred = np.stack([path([0, 0, 0.1], [0, 0, 0]),
                      path([0.05, 0, 0.1], [0, 0, 0]),  # half as high, a little to the side
                      path([0.1, 0.4, 0], [0.1, 0, 0])])  # from the side, at right angles
-    reach, cosine = approach_agreement(pred, true)
+    reach, cosine, length = approach_agreement(pred, true)
+    assert length == pytest.approx([0.0, 0.2, 0.4])
     assert np.isnan(reach[0]) and np.isnan(cosine[0])
     assert reach[1] == pytest.approx(0.5)
     assert cosine[1] == pytest.approx(0.1 / np.hypot(0.05, 0.1))
@@ -32,10 +33,10 @@ def test_reach_is_the_share_of_the_true_approach_covered_along_its_direction():
 def test_reach_compares_with_the_matched_part_and_a_missing_pose_gives_nan():
     true = np.stack([path([0, 0, 0.2], [0, 0, 0]), path([0, 0.3, 0], [0, 0, 0])])
     pred = np.stack([path([0, 0.3, 0], [0, 0, 0]), path([0, 0, 0.2], [0, 0, 0])])  # each took the other's path
-    reach, _ = approach_agreement(pred, true, partner=np.array([1, 0]))
-    assert reach == pytest.approx([1.0, 1.0])
+    reach, _, length = approach_agreement(pred, true, partner=np.array([1, 0]))
+    assert reach == pytest.approx([1.0, 1.0]) and length == pytest.approx([0.3, 0.2])  # the partner's length
     pred[0, 0, 4] = np.nan
-    reach, cosine = approach_agreement(pred, true, partner=np.array([1, 0]))
+    reach, cosine, _ = approach_agreement(pred, true, partner=np.array([1, 0]))
     assert np.isnan(reach[0]) and np.isnan(cosine[0]) and reach[1] == pytest.approx(1.0)
 
 

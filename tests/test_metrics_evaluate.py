@@ -158,6 +158,7 @@ def test_evaluate_stage_end_to_end(tables):
     assert agg(m, "gt_order", "n_checked_starts") == 3 and agg(m, "gt_order", "start_intersects") == 0.0
     # the true approaches themselves: the full reach from the true direction, for each of the 3 moving parts
     assert agg(m, "gt_order", "n_approaches") == 3
+    assert per_part(m, "gt_order", "approach_length", "A", "bolt1") == pytest.approx(0.25 * SCALE)  # lowered 25 cm
     assert agg(m, "gt_order", "approach_reach_q50") == pytest.approx(1.0) and agg(m, "gt_order", "approach_cos_q25") == pytest.approx(1.0)
     assert not ((m.setting == "gt_order") & (m.metric == "kd")).any()
 

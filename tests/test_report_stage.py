@@ -11,7 +11,7 @@ import yaml
 from assemblybench.cli import main
 from assemblybench.report import figures
 from assemblybench.report.names import FIGURES, TABLES
-from test_report_fixtures import full_metrics, write_results
+from test_report_fixtures import full_metrics, metrics_frame, write_results
 
 
 @pytest.fixture(scope="module")
@@ -34,6 +34,7 @@ def test_figure_builders(tmp_path):
     metrics = {(v, s): full_metrics(v, s, b) for v, b in (("assemblydyno", 1.0), ("manualpa", -5.0)) for s in ("standard", "gt_order")}
     _assert_written(figures.plot_steps(metrics, tmp_path / "steps.png", bin_edges=[2, 3, 4, 5, 6, 8, 10]))
     _assert_written(figures.plot_translation_error(metrics, tmp_path / "err.png"))
+    _assert_written(figures.plot_approach(metrics, tmp_path / "approach.png"))  # fixture has no approach rows: "not run"
     _assert_written(figures.plot_steps({}, tmp_path / "steps_empty.png"))  # nothing run: "not run" panels, no crash
     _assert_written(figures.plot_text_effect(None, tmp_path / "text.png"))
     _assert_written(figures.plot_friction(pd.DataFrame({"metric": ["stuck_share"], "value": [0.2]}), tmp_path / "friction.png"))
@@ -246,3 +247,16 @@ def test_main_caption_says_simulated_metrics_are_on_a_seeded_subset(tmp_path):
     caption = re.search(r'<p class="note">Test split\. Each cell[^<]*</p>', html)
     assert caption is not None and sentence in caption.group(0)  # in the main table's caption
     assert sentence in results_block(results, {})  # the README's copy of the caption
+
+
+def test_approach_points_pair_each_moving_part_with_its_start():
+    parts = {("a", "bolt"): {"approach_length": 0.3, "approach_reach": 0.5, "start_gap": 0.0},
+             ("a", "plate"): {"approach_length": 0.1, "approach_reach": 1.2, "start_gap": 0.02},
+             ("b", "pin"): {"approach_length": 0.2, "approach_reach": 0.9}}  # start not checked: not inside
+    frame = metrics_frame("assemblydyno", "gt_order", {"pa": 0.5}, parts=parts)
+    points = figures.approach_points(frame)
+    assert points.loc[("a", "bolt")].tolist() == [0.3, 0.5, True]
+    assert points.loc[("a", "plate")].tolist() == [0.1, 1.2, False]
+    assert not points.loc[("b", "pin")].start_inside
+    assert figures.approach_points(metrics_frame("x", "gt_order", {"pa": 0.5})).empty
+

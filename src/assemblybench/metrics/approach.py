@@ -2,7 +2,7 @@
 
 A part's approach is the translation from its first to its last pose, a = t^1 - t^T
 (normalised units), for the prediction a^ and the truth a (of the matched part).
-Two numbers per moving part:
+Per moving part, the true length |a| and two numbers:
 
     reach  = (a^ . a) / |a|^2    the share of the true approach the prediction
                                  covers along the true direction (1: as far out
@@ -26,9 +26,10 @@ from .chamfer import as_missing
 STATIONARY = 1e-6
 
 
-def approach_agreement(trajectory: np.ndarray, gt_trajectory: np.ndarray, partner: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(reach, cosine), each (N,), of predicted (N, T, 7) against true (N, T, 7) trajectories;
-    ``partner[i]`` is the true part that part i is matched to (identity by default)."""
+def approach_agreement(trajectory: np.ndarray, gt_trajectory: np.ndarray,
+                       partner: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(reach, cosine, true length), each (N,), of predicted (N, T, 7) against true (N, T, 7)
+    trajectories; ``partner[i]`` is the true part that part i is matched to (identity by default)."""
     trajectory = as_missing(trajectory)
     partner = np.arange(len(trajectory)) if partner is None else np.asarray(partner)
     predicted = trajectory[:, 0, 4:] - trajectory[:, -1, 4:]
@@ -39,4 +40,4 @@ def approach_agreement(trajectory: np.ndarray, gt_trajectory: np.ndarray, partne
     with np.errstate(invalid="ignore", divide="ignore"):
         reach = np.where(moving, dot / length**2, np.nan)
         cosine = np.where(moving, dot / (np.linalg.norm(predicted, axis=-1) * length), np.nan)
-    return reach, cosine
+    return reach, cosine, length

@@ -19,9 +19,10 @@ Metric names (aggregate rows leave assembly_id/part_id/step/k/category null):
   rollout; +inf where the poses are unusable) and ``sim_seated`` (0 where failed);
   ``start_gap`` (``start_clearance``: the commanded start's distance to the
   parts placed before it, 0 where it intersects one; every part but the first)
-  where measured; ``approach_reach`` and ``approach_cos`` (``approach``: how far
-  along the true approach direction the predicted start lies, and the angle's
-  cosine; every part that truly moves).
+  where measured; ``approach_length`` (the true approach's length),
+  ``approach_reach`` and ``approach_cos`` (``approach``: how far along the true
+  approach direction the predicted start lies, and the angle's cosine; every
+  part that truly moves).
 - per assembly (assembly_id): ``kd`` and ``kd_plain`` (standard setting only),
   ``scd``, ``pa``, ``sr``, ``n_steps``, with rollouts ``sim_pa``, ``sim_sr``,
   ``seated_pa``, ``seated_sr``.
@@ -129,6 +130,7 @@ class AssemblyResult:
     kd_plain: float = float("nan")  # tau without identical-part matching
     approach_reach: np.ndarray | None = None  # (N,) share of the true approach covered (approach); NaN: does not move
     approach_cos: np.ndarray | None = None  # (N,) cosine of predicted and true approach
+    approach_length: np.ndarray | None = None  # (N,) length of the true approach (normalised units)
     start_gap: np.ndarray | None = None  # (N,) gap of the commanded start to earlier parts, 0: intersects (start_clearance); NaN: first part
 
     @property
@@ -178,7 +180,7 @@ def evaluate_assembly(gt: GroundTruth, pred_trajectories: np.ndarray, pred_steps
     scd = shape_chamfer(P, pred[:, -1], G[:, -1])
     part_cd, partner = match_identical_parts(P, pred[:, -1], G[:, -1], groups, cfg.match_clamp)
     result = AssemblyResult(gt=gt, pred_steps=pred_steps, kd=kd, kd_plain=kd_plain, scd=scd, part_cd=part_cd, trans_err_pred=translation_errors(pred, G, partner))
-    result.approach_reach, result.approach_cos = approach_agreement(pred, G, partner)
+    result.approach_reach, result.approach_cos, result.approach_length = approach_agreement(pred, G, partner)
 
     if executed is not None:
         ex = norm.trajectories[2]
@@ -260,7 +262,8 @@ def metric_rows(results: list[AssemblyResult], cfg: MetricsConfig, variant: str,
             if r.pred_steps is not None:
                 rows.append(_row("pred_step", r.pred_steps[i], **keys))
             if r.approach_reach is not None and np.isfinite(r.approach_reach[i]):
-                rows += [_row("approach_reach", r.approach_reach[i], **keys), _row("approach_cos", r.approach_cos[i], **keys)]
+                rows += [_row("approach_length", r.approach_length[i], **keys), _row("approach_reach", r.approach_reach[i], **keys),
+                         _row("approach_cos", r.approach_cos[i], **keys)]
             if r.start_gap is not None and np.isfinite(r.start_gap[i]):
                 rows.append(_row("start_gap", r.start_gap[i], **keys))
             if r.acd is not None:

@@ -154,6 +154,7 @@ def write_figures(inputs: ReportInputs, cfg: ReportConfig, out_dir: str | Path) 
     written = []
     written += figures.plot_steps(metrics, out_dir / "steps_pa_sr.png", bin_edges=inputs.step_bin_edges)
     written += figures.plot_translation_error(metrics, out_dir / "translation_error.png")
+    written += figures.plot_approach(metrics, out_dir / "approach.png")
     effects = [schema.read_table(p, schema.TEXT_EFFECT) for p in inputs.text_effects if _exists(p)]
     written += figures.plot_text_effect(pd.concat(effects, ignore_index=True) if effects else None, out_dir / "text_effect.png")
 

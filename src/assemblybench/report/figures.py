@@ -124,6 +124,55 @@ def plot_translation_error(metrics: dict, path: str | Path, variant: str = paper
     return save(fig, path)
 
 
+def approach_points(frame: pd.DataFrame | None) -> pd.DataFrame:
+    """One row per moving part of a METRICS frame: true approach length, reach and whether the
+    commanded start intersects a placed part (``metrics.approach``, ``metrics.start_clearance``);
+    empty where the frame has no approach rows."""
+    wanted = ("approach_length", "approach_reach", "start_gap")
+    if frame is None or not frame.metric.isin(wanted[:2]).any():
+        return pd.DataFrame(columns=["approach_length", "approach_reach", "start_inside"])
+    parts = frame[frame.metric.isin(wanted) & frame.part_id.notna()]
+    table = parts.pivot_table(index=["assembly_id", "part_id"], columns="metric", values="value", aggfunc="first")
+    table = table.dropna(subset=["approach_length", "approach_reach"])
+    inside = table["start_gap"] <= 0 if "start_gap" in table else pd.Series(False, index=table.index)
+    return table.assign(start_inside=inside.fillna(False).astype(bool))[["approach_length", "approach_reach", "start_inside"]]
+
+
+REACH_LIMITS = (-50.0, 200.0)  # % of the true approach; points beyond are drawn on the border
+
+
+def plot_approach(metrics: dict, path: str | Path, variants=paper.MAIN_VARIANTS, setting: str = "gt_order") -> list[Path]:
+    """Reach of each predicted approach (share of the true approach covered along its direction)
+    against the true approach's length, one panel per variant; red where the start intersects a
+    placed part. A model that brings every part in from about the same distance traces a
+    falling curve: it stops short on long approaches."""
+    fig, axes = plt.subplots(1, len(variants), figsize=(3.2 * len(variants), 3.4), sharey=True, squeeze=False)
+    for ax, variant in zip(axes[0], variants):
+        points = approach_points(metrics.get((variant, setting)))
+        ax.set_title(paper.label(variant), fontsize=10)
+        if points.empty:
+            _empty(ax, "not run")
+            continue
+        length = 100 * points.approach_length.to_numpy(float)
+        reach = np.clip(100 * points.approach_reach.to_numpy(float), *REACH_LIMITS)
+        inside = points.start_inside.to_numpy(bool)
+        ax.scatter(length[~inside], reach[~inside], s=9, color="0.55", alpha=0.7, lw=0, label="start clear")
+        ax.scatter(length[inside], reach[inside], s=9, color=COLOURS[paper.OURS], alpha=0.7, lw=0, label="start inside")
+        ax.axhline(100, color="k", lw=0.8, ls="--")
+        ax.set_xscale("log")
+        ax.set(xlabel="true approach (% of size)", ylim=(REACH_LIMITS[0] - 5, REACH_LIMITS[1] + 5))
+        ax.text(0.03, 0.97, f"median reach {np.median(100 * points.approach_reach):.0f} %", transform=ax.transAxes,
+                va="top", fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("reach (% of the true approach)")
+    drawn = [ax for ax in axes[0] if ax.collections]
+    if drawn:
+        drawn[-1].legend(frameon=False, fontsize=8, loc="upper right")
+    fig.suptitle(f"How far out the predicted trajectories start ({paper.SETTING_LABELS[setting]}, test split)")
+    fig.tight_layout()
+    return save(fig, path)
+
+
 def plot_text_effect(effects: pd.DataFrame, path: str | Path) -> list[Path]:
     """Median CD_NoText - CD_Ours vs CD_NoText per log bin (TEXT_EFFECT rows), absolute and relative."""
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))

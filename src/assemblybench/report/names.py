@@ -55,6 +55,10 @@ FIGURES = {
                     "ManualPA blue; bands: 95 % confidence intervals."),
     "translation_error": ("Translation error along the trajectory", "Median translation error of AssemblyDyno's predicted "
                           "(orange) and simulated (green) trajectories; bands: 25th-75th percentiles over all parts."),
+    "approach": ("How far out the predicted trajectories start", "Beyond the paper. Each dot a moving part of the test "
+                 "split (GT part order): the share of its true approach (first to last position) that the predicted "
+                 "one covers along the true direction, against the true approach's length; red where the predicted "
+                 "start intersects a part placed before it. Dashed: as far out as the truth."),
     "text_effect": ("Effect of text instructions", "Median per-part chamfer gain of AssemblyDyno over its no-text variant, "
                     "vs the no-text chamfer (log bins); the dotted line is the PA threshold."),
     "qualitative": ("Qualitative results", "Manual step diagrams above the trajectory of each step at its first, middle "

@@ -33,7 +33,7 @@ from .tables import to_markdown
 BEGIN = "<!-- results:begin -->"
 END = "<!-- results:end -->"
 # linked below the tables, in this order; data_scaling goes with its table
-README_FIGURES = ("steps_pa_sr", "translation_error", "dataset_stats")
+README_FIGURES = ("steps_pa_sr", "translation_error", "approach", "dataset_stats")
 SCALING = "data_scaling"
 SEEDS = "seeds"  # the seeds study's table and figure (target `seeds`)
 STUDY_FIGURES = {SEEDS: ("Training seeds", "Each training seed of the main variants as a dot, their mean as a bar.")}
