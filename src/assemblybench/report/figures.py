@@ -160,6 +160,7 @@ def plot_approach(metrics: dict, path: str | Path, variants=paper.MAIN_VARIANTS,
         ax.scatter(length[inside], reach[inside], s=9, color=COLOURS[paper.OURS], alpha=0.7, lw=0, label="start inside")
         ax.axhline(100, color="k", lw=0.8, ls="--")
         ax.set_xscale("log")
+        ax.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
         ax.set(xlabel="true approach (% of size)", ylim=(REACH_LIMITS[0] - 5, REACH_LIMITS[1] + 5))
         ax.text(0.03, 0.97, f"median reach {np.median(100 * points.approach_reach):.0f} %", transform=ax.transAxes,
                 va="top", fontsize=8)
