@@ -85,8 +85,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from .breakdown import by_category, by_step_count, per_frame_bands
 from .approach import approach_agreement
+from .breakdown import by_category, by_step_count, per_frame_bands
 from .chamfer import missing_poses
 from .config import MetricsConfig
 from .final_pose import match_identical_parts, part_accuracy, seat_distances, shape_chamfer, success

@@ -330,8 +330,8 @@ def start_table(metrics: MetricsTables, gt_sim: pd.DataFrame | None = None) -> p
     """Why rollouts fail (beyond the paper): how often a step's commanded start intersects the parts
     placed before it (``metrics.start_clearance``), how often a rollout fails from such a start
     and from a clear one, and how far out and from which side the predicted start lies against
-    the true one (``metrics.approach``, medians over the moving parts); every main variant and sanity baseline, the replayed true trajectories
-    first. The start columns cover every evaluated assembly, the failure columns the simulated
+    the true one (``metrics.approach``, medians over the moving parts); every main variant and
+    sanity baseline, the replayed true trajectories first. The start columns cover every evaluated assembly, the failure columns the simulated
     ones; a cell the run has no number for (not simulated, or evaluated without meshes) reads ``n/a``."""
     sources = [("gt_order", GROUND_TRUTH_LABEL, gt_sim[gt_sim.setting == "gt_order"] if gt_sim is not None else None)]
     for setting in ("gt_order", "standard"):
