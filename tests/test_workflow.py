@@ -42,6 +42,21 @@ def test_one_ablation_builds_only_what_it_needs(tmp_path):
     assert "variants/wo_text/" not in done.stdout and "report_page" not in done.stdout
 
 
+def test_a_longer_training_encodes_the_same_features(tmp_path):
+    """The features stage gets only the train section's device, so editing the training leaves its job as it is."""
+    longer = tmp_path / "longer.yaml"
+    longer.write_text("train:\n  epochs: 100\n  lr: 2.0e-3\n")
+
+    def features_command(*extra):
+        done = snakemake("-n", "-p", "--cores", "2", "results/default/features/index.parquet", *extra, cwd=tmp_path, timeout=300)
+        assert done.returncode == 0, done.stderr[-3000:]
+        return [line for line in done.stdout.splitlines() if line.startswith("Shell command: assemblybench features")]
+
+    default = features_command()
+    assert len(default) == 1 and '"device": "auto"' in default[0] and "epochs" not in default[0]
+    assert features_command("--configfile", str(longer)) == default
+
+
 def test_the_seeds_target_trains_each_other_seed_and_reuses_the_default_models(tmp_path):
     done = snakemake("-n", "--cores", "2", "seeds", cwd=tmp_path, timeout=300)
     assert done.returncode == 0, done.stderr[-3000:]

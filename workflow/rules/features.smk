@@ -1,6 +1,13 @@
 # Frozen per-step features (difference-image patch tokens, text embeddings), cached once.
 
 
+def features_config():
+    """The features section and, of the train section, only the device the encoders run on:
+    a change to the training (epochs, learning rate) does not encode the features again."""
+    return json.dumps({"seed": config["seed"], "features": config["features"],
+                       "train": {"device": config["train"].get("device", "auto")}}, sort_keys=True)
+
+
 rule features_encode:
     input:
         DATASET_TABLES,
@@ -13,7 +20,7 @@ rule features_encode:
     benchmark:
         f"{BENCH}/features_encode.tsv"
     params:
-        config=stage_config("features", "train"),
+        config=features_config(),
         code=stage_digest("features"),
         dataset=DATASET,
         manuals=f"{RESULTS}/manuals",
