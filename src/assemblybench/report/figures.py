@@ -20,7 +20,7 @@ import pandas as pd  # noqa: E402
 from ..geometry.transforms import apply_pose  # noqa: E402
 from ..io import schema  # noqa: E402
 from . import paper_numbers as paper  # noqa: E402
-from .results import bin_labels, by_frame, by_step_bin, display_scale  # noqa: E402
+from .results import bin_labels, by_frame, by_step_bin, display_scale, per_part  # noqa: E402
 
 COLOURS = {paper.OURS: "#d62728", paper.BASELINE: "#1f77b4"}
 PREDICTED, SIMULATED = "#ff7f0e", "#2ca02c"
@@ -128,14 +128,11 @@ def approach_points(frame: pd.DataFrame | None) -> pd.DataFrame:
     """One row per moving part of a METRICS frame: true approach length, reach and whether the
     commanded start intersects a placed part (``metrics.approach``, ``metrics.start_clearance``);
     empty where the frame has no approach rows."""
-    wanted = ("approach_length", "approach_reach", "start_gap")
-    if frame is None or not frame.metric.isin(wanted[:2]).any():
+    if frame is None or not frame.metric.isin(("approach_length", "approach_reach")).any():
         return pd.DataFrame(columns=["approach_length", "approach_reach", "start_inside"])
-    parts = frame[frame.metric.isin(wanted) & frame.part_id.notna()]
-    table = parts.pivot_table(index=["assembly_id", "part_id"], columns="metric", values="value", aggfunc="first")
-    table = table.dropna(subset=["approach_length", "approach_reach"])
-    inside = table["start_gap"] <= 0 if "start_gap" in table else pd.Series(False, index=table.index)
-    return table.assign(start_inside=inside.fillna(False).astype(bool))[["approach_length", "approach_reach", "start_inside"]]
+    table = pd.concat({m: per_part(frame, m) for m in ("approach_length", "approach_reach")}, axis=1).dropna()
+    gap = per_part(frame, "start_gap").reindex(table.index)  # NaN: start not checked, so not inside
+    return table.assign(start_inside=(gap <= 0).to_numpy())
 
 
 REACH_LIMITS = (-50.0, 200.0)  # % of the true approach; points beyond are drawn on the border

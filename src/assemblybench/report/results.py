@@ -104,6 +104,12 @@ def by_frame(frame: pd.DataFrame) -> pd.DataFrame:
     return rows.pivot_table(index="k", columns="metric", values="value", aggfunc="first").sort_index()
 
 
+def per_assembly(frame: pd.DataFrame, metric: str) -> pd.Series:
+    """Raw per-assembly values of `metric`, indexed by assembly_id."""
+    rows = frame[(frame.metric == metric) & _keys_null(frame, "assembly_id")]
+    return rows.set_index("assembly_id").value.astype(float)
+
+
 def per_part(frame: pd.DataFrame, metric: str) -> pd.Series:
     """Raw per-part values of `metric`, indexed by (assembly_id, part_id)."""
     rows = frame[(frame.metric == metric) & frame.assembly_id.notna() & frame.part_id.notna()]

@@ -30,6 +30,7 @@ import pandas as pd
 
 from ..metrics.stats import bootstrap_interval
 from .generalisation import summarise, write_figure
+from .results import per_assembly
 
 SIMULATED = ("sim_pa", "sim_sr", "start_intersects")  # the last: starts inside placed parts (metrics.start_clearance)
 COMPARED = ("pa", "sim_pa", "sim_sr")  # the metrics the summary and the figure show
@@ -90,13 +91,6 @@ def seed_summary(table: pd.DataFrame, reference: str) -> pd.DataFrame:
     return summary.astype({c: "Int64" for c in counts})  # counts stay integers beside the reference's blanks
 
 
-def _per_assembly(metrics: pd.DataFrame, setting: str, name: str) -> pd.Series:
-    """Per-assembly values of one metric (assembly_id set, no part / step / k / category)."""
-    m = metrics[(metrics.setting == setting) & (metrics.metric == name) & metrics.assembly_id.notna()]
-    m = m[m.part_id.isna() & m.step.isna() & m.k.isna() & m.category.isna()]
-    return m.set_index("assembly_id").value.astype(float)
-
-
 def sign_test(wins: int, losses: int) -> float:
     """Exact two-sided sign test: the chance of a split at least this uneven if either side were as
     likely to win each untied pair; 1.0 for no untied pair."""
@@ -115,7 +109,8 @@ def paired_assemblies(runs: list[tuple[int, str, pd.DataFrame]], reference: str,
     (``_lo``, ``_hi``), the assemblies only the reference / only the variant assembled in
     simulation (``sim_sr_only_reference``, ``sim_sr_only_model``) and the sign test on them
     (``sim_sr_sign_p``)."""
-    values = {(s, v): {m: _per_assembly(metrics, setting, m) for m in ("pa", "sim_pa", "sim_sr")} for s, v, metrics in runs}
+    values = {(s, v): {m: per_assembly(metrics[metrics.setting == setting], m) for m in ("pa", "sim_pa", "sim_sr")}
+              for s, v, metrics in runs}
 
     def paired(variant: str, m: str) -> tuple[np.ndarray, np.ndarray]:
         """The reference's and the variant's values of `m` on every (seed, assembly) both have."""
