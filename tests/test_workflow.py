@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -14,10 +15,10 @@ REPO = Path(__file__).resolve().parents[1]
 SNAKEMAKE = [sys.executable, "-m", "snakemake"]
 
 
-def snakemake(*args: str, cwd: Path, timeout: int = 1800) -> subprocess.CompletedProcess:
+def snakemake(*args: str, cwd: Path, timeout: int = 1800, checkout: Path = REPO) -> subprocess.CompletedProcess:
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}",
            "HF_HUB_OFFLINE": "1", "TRANSFORMERS_OFFLINE": "1"}
-    return subprocess.run([*SNAKEMAKE, "-s", str(REPO / "Snakefile"), "--directory", str(cwd), *args],
+    return subprocess.run([*SNAKEMAKE, "-s", str(checkout / "Snakefile"), "--directory", str(cwd), *args],
                           cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
 
 
@@ -127,6 +128,24 @@ def test_tiny_config_runs_end_to_end(tiny_run):
     assert any((tmp_path / "benchmarks" / "test").rglob("*.tsv"))
     # a second run has nothing to do: every output is cached
     again = snakemake("--cores", "2", "--configfile", str(REPO / "config" / "test.yaml"), "-n", cwd=tmp_path, timeout=300)
+    assert "Nothing to be done" in again.stdout + again.stderr
+
+
+@pytest.mark.slow
+def test_a_moved_checkout_finds_its_results_up_to_date(tiny_run, tmp_path):
+    """No job's params or inputs name a path of the checkout: the same results under a copy of the
+    workflow in another folder (a cluster's, say) have nothing to rerun."""
+    moved = tmp_path / "elsewhere"
+    moved.mkdir()
+    shutil.copy(REPO / "Snakefile", moved / "Snakefile")
+    for folder in ("workflow", "config"):
+        shutil.copytree(REPO / folder, moved / folder)
+    args = ["--cores", "2", "--configfile", str(moved / "config" / "test.yaml")]
+    for changes in ("params", "input", "code"):
+        listed = snakemake(*args, "--list-changes", changes, cwd=tiny_run, timeout=300, checkout=moved)
+        assert listed.returncode == 0, listed.stderr[-3000:]
+        assert "results/" not in listed.stdout, (changes, listed.stdout[-3000:])
+    again = snakemake(*args, "-n", cwd=tiny_run, timeout=300, checkout=moved)
     assert "Nothing to be done" in again.stdout + again.stderr
 
 

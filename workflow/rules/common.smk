@@ -1,4 +1,5 @@
 # Everything that is not a rule: config validation, paths, and small helpers.
+import hashlib
 import json
 import os
 import re
@@ -28,6 +29,11 @@ DATASET_TABLES = [f"{DATASET}/{t}.parquet" for t in ("assemblies", "parts", "poi
 # wildcards, file paths and command-line arguments.
 VARIANTS_FILE = os.path.normpath(os.path.join(workflow.current_basedir, "..", "..", config["variants"]))
 VARIANTS = load_variants(VARIANTS_FILE, mask_steps=config["features"]["mask_steps"])
+# Commands name the file directly, and the jobs that read all of it (the report's) depend on its
+# content, never on its path: params and inputs are part of a job's identity, and a path of the
+# checkout there would rerun everything under a moved checkout.
+with open(VARIANTS_FILE, "rb") as _table:
+    VARIANTS_DIGEST = hashlib.sha256(_table.read()).hexdigest()[:16]
 VARIANT_NAMES = list(VARIANTS)
 SETTINGS = ["standard", "gt_order"]
 # variants that agree on everything the order model sees share one order model,

@@ -34,14 +34,13 @@ rule predict_train_split:
         code=stage_digest("predict"),
         row=lambda wildcards: variant_row(wildcards.variant),
         models=predict_model_flags,
-        variants=VARIANTS_FILE,
         features=f"{RESULTS}/features",
         dataset=DATASET,
         n_assemblies=TRAIN_SPLIT_ASSEMBLIES,
     threads: 1
     shell:
         "assemblybench predict --variant {wildcards.variant:q} {params.models:q} --features {params.features:q} "
-        "--dataset {params.dataset:q} --variants {params.variants:q} --split train --config {params.config:q} "
+        "--dataset {params.dataset:q} --variants {VARIANTS_FILE:q} --split train --config {params.config:q} "
         "--max-assemblies {params.n_assemblies:q} --out {output:q} --threads {threads} --log {log:q}"
 
 
@@ -128,7 +127,6 @@ rule scaling_train:
         config=scaling_train_config,
         code=stage_digest("train"),
         row=lambda wildcards: variant_row(wildcards.variant),
-        variants=VARIANTS_FILE,
         features=f"{RESULTS}/features",
         dataset=DATASET,
         out=lambda wildcards, output: os.path.dirname(output.model),
@@ -138,7 +136,7 @@ rule scaling_train:
         gres=f"gpu:{TRAIN_GPUS}",
     shell:
         "{TRAIN_LAUNCH} train --model trajectory --variant {wildcards.variant:q} --features {params.features:q} "
-        "--dataset {params.dataset:q} --out {params.out:q} --config {params.config:q} --variants {params.variants:q} "
+        "--dataset {params.dataset:q} --out {params.out:q} --config {params.config:q} --variants {VARIANTS_FILE:q} "
         "--threads {threads} --log {log:q}"
 
 
@@ -157,13 +155,12 @@ rule scaling_predict:
     params:
         config=scaling_train_config,
         code=stage_digest("predict"),
-        variants=VARIANTS_FILE,
         features=f"{RESULTS}/features",
         dataset=DATASET,
     threads: 1
     shell:
         "assemblybench predict --variant {wildcards.variant:q} --order-model {input.order:q} --trajectory-model "
-        "{input.trajectory:q} --features {params.features:q} --dataset {params.dataset:q} --variants {params.variants:q} "
+        "{input.trajectory:q} --features {params.features:q} --dataset {params.dataset:q} --variants {VARIANTS_FILE:q} "
         "--config {params.config:q} --out {output:q} --threads {threads} --log {log:q}"
 
 

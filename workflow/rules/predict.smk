@@ -34,10 +34,9 @@ rule predict_variant:
         code=stage_digest("predict"),
         row=lambda wildcards: variant_row(wildcards.variant),
         models=predict_model_flags,
-        variants=VARIANTS_FILE,
         features=f"{RESULTS}/features",
         dataset=DATASET,
     threads: 1
     shell:
         "assemblybench predict --variant {wildcards.variant:q} {params.models:q} --features {params.features:q} --dataset {params.dataset:q} "
-        "--variants {params.variants:q} --config {params.config:q} --out {output:q} --threads {threads} --log {log:q}"
+        "--variants {VARIANTS_FILE:q} --config {params.config:q} --out {output:q} --threads {threads} --log {log:q}"

@@ -6,6 +6,7 @@
 # README.md is written in place but not declared as an output: Snakemake would
 # otherwise own a tracked file of the repository. The stamp holds the block written.
 
+# named in the command, not in params (see VARIANTS_FILE in common.smk)
 README_FILE = os.path.normpath(os.path.join(workflow.current_basedir, "..", "..", "README.md"))
 README_DOCS = os.path.join(os.path.dirname(README_FILE), "docs")
 # shown when the run has them; the seeds and data-scaling studies are targets of their own
@@ -35,10 +36,8 @@ rule readme_results:
         results=RESULTS,
         benchmarks=BENCH,
         name=NAME,
-        readme=README_FILE,
-        docs=README_DOCS,
     shell:
-        "assemblybench readme-results --results {params.results:q} --readme {params.readme:q} --docs {params.docs:q} "
+        "assemblybench readme-results --results {params.results:q} --readme {README_FILE:q} --docs {README_DOCS:q} "
         "--name {params.name:q} --benchmarks {params.benchmarks:q} --stamp {output:q} --log {log:q}"
 
 

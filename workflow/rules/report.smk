@@ -60,7 +60,6 @@ def report_flags(input) -> list[str]:
 rule report_tables:
     input:
         unpack(lambda wildcards: {**report_metrics_inputs(), **REPORT_EXTRA_INPUTS}),
-        variants=VARIANTS_FILE,
     output:
         REPORT_TABLE_FILES,
     log:
@@ -72,15 +71,15 @@ rule report_tables:
         code=stage_digest("report"),
         flags=lambda wildcards, input: report_flags(input),
         results=RESULTS,
+        variants=VARIANTS_DIGEST,
     shell:
-        "assemblybench report --results {params.results:q} --only tables --variants {input.variants:q} {params.flags:q} "
+        "assemblybench report --results {params.results:q} --only tables --variants {VARIANTS_FILE:q} {params.flags:q} "
         "--config {params.config:q} --log {log:q}"
 
 
 rule report_figures:
     input:
         unpack(lambda wildcards: {**report_figure_inputs(), **REPORT_EXTRA_INPUTS}),
-        variants=VARIANTS_FILE,
     output:
         REPORT_FIGURE_FILES,
     log:
@@ -92,8 +91,9 @@ rule report_figures:
         code=stage_digest("report"),
         flags=lambda wildcards, input: report_flags(input),
         results=RESULTS,
+        variants=VARIANTS_DIGEST,
     shell:
-        "assemblybench report --results {params.results:q} --only figures --variants {input.variants:q} {params.flags:q} "
+        "assemblybench report --results {params.results:q} --only figures --variants {VARIANTS_FILE:q} {params.flags:q} "
         "--config {params.config:q} --log {log:q}"
 
 
@@ -103,7 +103,6 @@ rule report_page:
         REPORT_FIGURE_FILES,
         dataset_stats=[f"{RESULTS}/tables/dataset_stats.csv", f"{RESULTS}/figures/dataset_stats.png"],
         manual_steps=f"{RESULTS}/manuals/steps.parquet",
-        variants=VARIANTS_FILE,
         viewer=VIEWER_DIR,  # rules/viewer.smk; the page links every viewer page
     output:
         f"{RESULTS}/report/index.html",
@@ -115,6 +114,7 @@ rule report_page:
         config=stage_config("report", "metrics", "sim"),
         code=stage_digest("report"),
         results=RESULTS,
+        variants=VARIANTS_DIGEST,
     shell:
-        "assemblybench report --results {params.results:q} --only page --variants {input.variants:q} --page {output:q} "
+        "assemblybench report --results {params.results:q} --only page --variants {VARIANTS_FILE:q} --page {output:q} "
         "--viewer {input.viewer:q} --config {params.config:q} --log {log:q}"

@@ -60,7 +60,6 @@ rule seeds_train:
         config=seed_train_config,
         code=stage_digest("train"),
         row=lambda wildcards: variant_row(wildcards.variant),
-        variants=VARIANTS_FILE,
         features=f"{RESULTS}/features",
         dataset=DATASET,
         out=lambda wildcards, output: os.path.dirname(output.model),
@@ -70,7 +69,7 @@ rule seeds_train:
         gres=f"gpu:{TRAIN_GPUS}",
     shell:
         "{TRAIN_LAUNCH} train --model trajectory --variant {wildcards.variant:q} --features {params.features:q} "
-        "--dataset {params.dataset:q} --out {params.out:q} --config {params.config:q} --variants {params.variants:q} "
+        "--dataset {params.dataset:q} --out {params.out:q} --config {params.config:q} --variants {VARIANTS_FILE:q} "
         "--threads {threads} --log {log:q}"
 
 
@@ -90,13 +89,12 @@ rule seeds_predict:
         config=stage_config("features", "model", "train"),
         code=stage_digest("predict"),
         row=lambda wildcards: variant_row(wildcards.variant),
-        variants=VARIANTS_FILE,
         features=f"{RESULTS}/features",
         dataset=DATASET,
     threads: 1
     shell:
         "assemblybench predict --variant {wildcards.variant:q} --order-model {input.order:q} --trajectory-model "
-        "{input.trajectory:q} --features {params.features:q} --dataset {params.dataset:q} --variants {params.variants:q} "
+        "{input.trajectory:q} --features {params.features:q} --dataset {params.dataset:q} --variants {VARIANTS_FILE:q} "
         "--config {params.config:q} --out {output:q} --threads {threads} --log {log:q}"
 
 

@@ -29,7 +29,6 @@ rule train_order:
         code=stage_digest("train"),
         row=lambda wildcards: order_row(wildcards.order_key),
         variant=lambda wildcards: VARIANT_OF_ORDER[wildcards.order_key],
-        variants=VARIANTS_FILE,
         features=f"{RESULTS}/features",
         dataset=DATASET,
         out=lambda wildcards, output: os.path.dirname(output.model),
@@ -39,7 +38,7 @@ rule train_order:
         gres=f"gpu:{TRAIN_GPUS}",
     shell:
         "{TRAIN_LAUNCH} train --model order --variant {params.variant:q} --features {params.features:q} "
-        "--dataset {params.dataset:q} --out {params.out:q} --config {params.config:q} --variants {params.variants:q} "
+        "--dataset {params.dataset:q} --out {params.out:q} --config {params.config:q} --variants {VARIANTS_FILE:q} "
         "--threads {threads} --log {log:q}"
 
 
@@ -58,7 +57,6 @@ rule train_variant:
         config=stage_config("features", "model", "train"),
         code=stage_digest("train"),
         row=lambda wildcards: variant_row(wildcards.variant),
-        variants=VARIANTS_FILE,
         features=f"{RESULTS}/features",
         dataset=DATASET,
         out=lambda wildcards, output: os.path.dirname(output.model),
@@ -68,5 +66,5 @@ rule train_variant:
         gres=f"gpu:{TRAIN_GPUS}",
     shell:
         "{TRAIN_LAUNCH} train --model trajectory --variant {wildcards.variant:q} --features {params.features:q} "
-        "--dataset {params.dataset:q} --out {params.out:q} --config {params.config:q} --variants {params.variants:q} "
+        "--dataset {params.dataset:q} --out {params.out:q} --config {params.config:q} --variants {VARIANTS_FILE:q} "
         "--threads {threads} --log {log:q}"
