@@ -140,13 +140,10 @@ def test_a_moved_checkout_finds_its_results_up_to_date(tiny_run, tmp_path):
     shutil.copy(REPO / "Snakefile", moved / "Snakefile")
     for folder in ("workflow", "config"):
         shutil.copytree(REPO / folder, moved / folder)
-    args = ["--cores", "2", "--configfile", str(moved / "config" / "test.yaml")]
-    for changes in ("params", "input", "code"):
-        listed = snakemake(*args, "--list-changes", changes, cwd=tiny_run, timeout=300, checkout=moved)
-        assert listed.returncode == 0, listed.stderr[-3000:]
-        assert "results/" not in listed.stdout, (changes, listed.stdout[-3000:])
-    again = snakemake(*args, "-n", cwd=tiny_run, timeout=300, checkout=moved)
-    assert "Nothing to be done" in again.stdout + again.stderr
+    # every rerun trigger is on (params, input, code, mtime): a path in any of them would rerun jobs
+    again = snakemake("-n", "--cores", "2", "--configfile", str(moved / "config" / "test.yaml"), cwd=tiny_run,
+                      timeout=300, checkout=moved)
+    assert "Nothing to be done" in again.stdout + again.stderr, again.stdout[-3000:]
 
 
 def test_every_rule_logs_through_its_commands_log_option():
