@@ -98,7 +98,7 @@ sim_experiments:      # friction ablation and physics post-processing (appendix)
 scaling:              # the data-scaling study (`snakemake --cores 2 scaling`), not in the default run
   sizes: [30, 60, 120, 240, 480]
   variants: [assemblydyno, manualpa]
-  steps: 3000         # every size gets the optimiser steps of the default's 50 epochs of 478 at batch 8
+  steps: 3000         # every size gets the optimiser steps of 50 epochs of 478 at batch 8 (the default's until it moved to 100 epochs; README)
 
 seeds:                # the main comparison over training seeds (`snakemake --cores 2 seeds`), not in the default run
   train_seeds: [1, 2]   # trained beside the default's own models (the top-level seed)
@@ -138,7 +138,7 @@ model:
   max_parts: 20         # larger assemblies are skipped by name (paper: 2..20 parts)
 
 train:
-  epochs: 50            # trajectory model (paper: 1000): 3,000 optimiser steps of 478 at batch 8; the epoch of lowest validation loss is kept
+  epochs: 100           # trajectory model (paper: 1000): 6,000 optimiser steps of 478 at batch 8; chosen on the validation split over 50 (AssemblyDyno val PA 49.4 against 41.2 %, README); the epoch of lowest validation loss is kept
   order_epochs: 15      # the optimiser steps that 30 epochs of 240 took
   batch_size: 8         # paper: 64; 8 gave AssemblyDyno validation PA 33.6 / 29.7 % (seeds 0 / 1) against 26.1 / 26.8 % at 16, for 10 % more time (README)
   lr: 1.0e-3            # paper: 4e-5 over 1000 epochs; chosen on the validation split (README)
