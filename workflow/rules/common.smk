@@ -91,18 +91,21 @@ def is_simulated(variant, setting):
 SIM_SUBSET_KEYS = ("split", "max_assemblies")
 
 
-def stage_config(*sections, sim_subset=False, sim=None):
+def stage_config(*sections, only=None, sim_subset=False, sim=None):
     """The seed and the named config sections, as the JSON a stage's --config takes.
 
+    only: {section: keys}, sections of which the stage gets only those keys, so a change to
+    any other key of them leaves its jobs as they are.
     sim_subset: also the sim keys of SIM_SUBSET_KEYS, for a stage that must know which
     assemblies were simulated; only those keys, so a simulator setting reaches it
     through its rollouts alone.
     sim: the sim section to use instead of the config's (a study that simulates another subset).
     """
     sections_of = {**config, "sim": config.get("sim", {}) if sim is None else sim}
+    only = {**(only or {}), **({"sim": SIM_SUBSET_KEYS} if sim_subset else {})}
     out = {"seed": config["seed"], **{s: sections_of.get(s, {}) for s in sections}}
-    if sim_subset:
-        out["sim"] = {k: v for k, v in sections_of["sim"].items() if k in SIM_SUBSET_KEYS}
+    for section, keys in only.items():
+        out[section] = {k: v for k, v in sections_of.get(section, {}).items() if k in keys}
     return json.dumps(out, sort_keys=True)
 
 

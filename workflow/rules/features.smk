@@ -1,13 +1,6 @@
 # Frozen per-step features (difference-image patch tokens, text embeddings), cached once.
 
 
-def features_config():
-    """The features section and, of the train section, only the device the encoders run on:
-    a change to the training (epochs, learning rate) does not encode the features again."""
-    return json.dumps({"seed": config["seed"], "features": config["features"],
-                       "train": {"device": config["train"].get("device", "auto")}}, sort_keys=True)
-
-
 rule features_encode:
     input:
         DATASET_TABLES,
@@ -20,7 +13,8 @@ rule features_encode:
     benchmark:
         f"{BENCH}/features_encode.tsv"
     params:
-        config=features_config(),
+        # of the training, only the device the encoders run on: editing the training does not encode again
+        config=stage_config("features", only={"train": ("device",)}),
         code=stage_digest("features"),
         dataset=DATASET,
         manuals=f"{RESULTS}/manuals",
