@@ -26,4 +26,11 @@ def test_bench_training_writes_throughput_and_inference_time(tmp_path):
     assert float(table["training assemblies per second"]) == pytest.approx(2 * rate, rel=1e-3)  # 4 significant digits
     assert int(table["inference passes timed (one assembly each)"]) == 2
     assert float(table["inference ms per assembly (all steps, all T poses)"]) > 0
+    step_ms = float(table["ms per optimiser step"])
+    assert step_ms == pytest.approx(1000 / rate, rel=1e-3)
+    parts = table[table.index.str.startswith("ms per step, ")]
+    assert len(parts) == 5  # PointNet, instructions, attention and heads, losses, optimiser
+    for value in parts:  # "<ms> (<share> %)", the share that ms of a full step
+        ms, share = value.split(" (")
+        assert float(share.rstrip(" %)")) == pytest.approx(100 * float(ms) / step_ms, abs=0.5)
     assert "training assemblies per second" in out.read_text()

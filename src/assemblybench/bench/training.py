@@ -11,7 +11,8 @@ features), on the device and before the clock starts; a timed step takes its
 batch by index, as ``training.loop.fit`` does. Under torchrun every rank takes its share of each batch (NCCL on CUDA)
 and rank 0 prints the figures; one JSON line per run. ``--inference N`` also
 times N forward passes in eval mode, one assembly each (all T poses of every
-part at once, as the predict stage runs them).
+part at once, as the predict stage runs them). ``--parts`` also times the parts of a step
+one at a time on the same batches (``time_parts``): where a step's time goes.
 
     PYTHONPATH=src python -m assemblybench.bench.training --batch 64
     torchrun --standalone --nproc_per_node 2 -m assemblybench.bench.training --batch 64
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import copy
 import time
 from dataclasses import dataclass
 from importlib import resources
@@ -35,6 +37,7 @@ from torch.nn.parallel import DistributedDataParallel
 from ..config import load_config
 from ..models.batches import PaddedSplit
 from ..models.config import ModelConfig, TrainConfig, Variant
+from ..models.losses import match_targets, total_loss, trajectory_losses
 from ..models.trajectory import TrajectoryModel
 from ..training import distributed, speed
 from ..training.loop import optimiser_step, seed_everything, trajectory_step
@@ -74,8 +77,7 @@ def make_batch(items: list[Item], shape: dict, device) -> dict[str, torch.Tensor
 def measure(cfg: dict, *, batch: int = 64, accumulation: int = 1, max_parts: int = 20, points: int = 0, tokens: int = 49,
             channels: int = 1280, text: int = 384, times: int = 12, steps: int = 10, warmup: int = 2, tf32: bool = False,
             inference: int = 0, device: str = "auto", precision: str = "", fused: bool = False,
-            nondeterministic: bool = False,
-            compile: bool = False) -> dict:
+            nondeterministic: bool = False, compile: bool = False, parts: bool = False) -> dict:
     """The figures of one run (see the module's docstring) for config `cfg` (its model and train sections)."""
     model_cfg = ModelConfig.from_dict(cfg.get("model"))
     train_section = {k: v for k, v in (cfg.get("train") or {}).items() if k != "distributed"}
@@ -142,6 +144,9 @@ def measure(cfg: dict, *, batch: int = 64, accumulation: int = 1, max_parts: int
         if inference > 0:
             sizes = rng.integers(2, max_parts + 1, inference)
             result.update(time_inference(model, [Item(int(n), 10**6 + i) for i, n in enumerate(sizes)], shape, device))
+        if parts and not ctx.active:
+            result.update(time_parts(model, train_cfg, [s.batch(range(len(s))) for s in splits[warmup:]],
+                                     [s.batch(range(len(s))) for s in splits[:warmup]], variant, loss_points, device))
     return result
 
 
@@ -172,6 +177,65 @@ def time_inference(model: TrajectoryModel, items: list[Item], shape: dict, devic
             "inference_ms_per_assembly": 1000 * seconds / len(items)}
 
 
+def time_parts(model: TrajectoryModel, train_cfg: TrainConfig, batches: list[dict], warmup: list[dict],
+               variant: Variant, loss_points: int, device) -> dict:
+    """Milliseconds per optimiser step of each part of a training step, each part timed on
+    its own over `batches` (after `warmup`), on a copy of `model` in training mode:
+
+    * ``ms_pointnet``: the part encoder, forward and backward (of the sum of its output);
+    * ``ms_instructions``: the instruction encoder (image-token projection, text), likewise;
+    * ``ms_model``: the whole model likewise; ``ms_attention`` is what it adds to the two
+      encoders (part transformer, temporal decoder, pose head);
+    * ``ms_losses``: identical-part matching and every loss term, forward and backward, on
+      poses predicted once before the clock;
+    * ``ms_optimiser``: gradient clipping and the optimiser's update.
+    Timed alone, the parts add up to about a full step, not exactly (caches, allocator)."""
+    model = copy.deepcopy(model).train()
+    optimiser = speed.make_optimizer(model, train_cfg)
+    with torch.no_grad():
+        predictions = [model(b) for b in warmup + batches]
+
+    def points(b, _):
+        model.zero_grad(set_to_none=True)  # as the training step starts
+        model.points(b["points"], b["mask"]).sum().backward()
+
+    def instructions(b, _):
+        model.zero_grad(set_to_none=True)  # as the training step starts
+        model.instructions(b["image"], b["text"], b["visible"]).sum().backward()
+
+    def whole(b, _):
+        model.zero_grad(set_to_none=True)  # as the training step starts
+        model(b).sum().backward()
+
+    def losses(b, pred):
+        pred = pred.clone().requires_grad_(True)
+        pts = b["points"][:, :, :loss_points]
+        target = match_targets(pred, b["trajectories"][:, :, -pred.shape[2]:], pts, b["groups"], b["mask"])
+        total_loss(trajectory_losses(pred, target, pts, b["mask"]), variant.weights).backward()
+
+    def update(_, __):
+        torch.nn.utils.clip_grad_norm_(model.parameters(), train_cfg.grad_clip)
+        optimiser.step()
+
+    def clock(part) -> float:
+        for b, pred in zip(warmup, predictions):
+            part(b, pred)
+        if device.type == "cuda":
+            torch.cuda.synchronize()
+        start = time.perf_counter()
+        for b, pred in zip(batches, predictions[len(warmup):]):
+            part(b, pred)
+        if device.type == "cuda":
+            torch.cuda.synchronize()
+        return 1000 * (time.perf_counter() - start) / len(batches)
+
+    out = {f"ms_{name}": clock(part) for name, part in
+           (("pointnet", points), ("instructions", instructions), ("model", whole), ("losses", losses))}
+    out["ms_attention"] = out["ms_model"] - out["ms_pointnet"] - out["ms_instructions"]
+    out["ms_optimiser"] = clock(update)  # last: it changes the copy's weights
+    return out
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--config", default=str(PAPER), help="config YAML (or its sections as JSON) whose model/train sections are used")
@@ -193,6 +257,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--precision", default="", choices=["", "fp32", "bf16"], help="override train.precision")
     p.add_argument("--fused", action="store_true", help="AdamW's fused kernel (train.fused_optimizer)")
     p.add_argument("--compile", action="store_true", help="torch.compile the model (train.compile)")
+    p.add_argument("--parts", action="store_true", help="also time each part of a step on its own (one process)")
     return p
 
 
@@ -209,12 +274,15 @@ if __name__ == "__main__":
 def training_table(cfg: dict, steps: int = 4, inference: int = 16, device: str = "cpu"):
     """The bench-training table: training steps of train.batch_size synthetic assemblies of
     2..model.max_parts parts, shaped like the default features (49 image tokens of 1280, text of
-    384), then inference one assembly at a time."""
+    384), then inference one assembly at a time, then each part of a step timed alone
+    (``time_parts``) with its share of a full step's time."""
     import pandas as pd
 
     batch = int((cfg.get("train") or {}).get("batch_size", 16))
     max_parts = int((cfg.get("model") or {}).get("max_parts", 20))
-    r = measure(cfg, batch=batch, max_parts=max_parts, steps=steps, warmup=1, inference=inference, device=device)
+    r = measure(cfg, batch=batch, max_parts=max_parts, steps=steps, warmup=1, inference=inference, device=device,
+                parts=True)
+    step_ms = 1000 / r["steps_per_s"]
     rows = [
         ("device", r["device"]), ("parameters", r["parameters"]), ("feature width D", r["dim"]),
         ("points per part", r["points"]), ("assemblies per optimiser step", r["batch"]),
@@ -223,6 +291,13 @@ def training_table(cfg: dict, steps: int = 4, inference: int = 16, device: str =
         ("inference passes timed (one assembly each)", r["inference_assemblies"]),
         ("mean parts per assembly (inference)", r["inference_mean_parts"]),
         ("inference ms per assembly (all steps, all T poses)", r["inference_ms_per_assembly"]),
+        ("ms per optimiser step", step_ms),
+        *((f"ms per step, {label} (timed alone; share of a step)", f"{r[key]:.4g} ({100 * r[key] / step_ms:.0f} %)")
+          for key, label in (("ms_pointnet", "PointNet forward + backward"),
+                             ("ms_instructions", "instruction encoder forward + backward"),
+                             ("ms_attention", "part transformer, temporal decoder, pose head forward + backward"),
+                             ("ms_losses", "part matching and losses forward + backward"),
+                             ("ms_optimiser", "gradient clipping and AdamW"))),
     ]
     table = pd.DataFrame(rows, columns=["metric", "value"])
     table["value"] = table["value"].map(lambda v: f"{v:.4g}" if isinstance(v, float) else str(v))
