@@ -28,9 +28,15 @@ def test_bench_training_writes_throughput_and_inference_time(tmp_path):
     assert float(table["inference ms per assembly (all steps, all T poses)"]) > 0
     step_ms = float(table["ms per optimiser step"])
     assert step_ms == pytest.approx(1000 / rate, rel=1e-3)
-    parts = table[table.index.str.startswith("ms per step, ")]
+    parts = table[table.index.str.contains("ms per step")]
     assert len(parts) == 5  # PointNet, instructions, attention and heads, losses, optimiser
-    for value in parts:  # "<ms> (<share> %)", the share that ms of a full step
-        ms, share = value.split(" (")
+    gflop = 0.0
+    for value in parts:  # "<ms> (<share> %), <GFLOP>, <GFLOP/s>": the share is that ms of a full step
+        timing, part_gflop, rate = value.split(", ")
+        ms, share = timing.split(" (")
         assert float(share.rstrip(" %)")) == pytest.approx(100 * float(ms) / step_ms, abs=0.5)
+        assert float(part_gflop) >= 0
+        gflop += float(part_gflop)
+    assert gflop == pytest.approx(float(table["matrix-product GFLOP per optimiser step"]), rel=0.01)
+    assert float(table["matrix-product GFLOP per optimiser step"]) > 0
     assert "training assemblies per second" in out.read_text()

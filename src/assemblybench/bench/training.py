@@ -33,6 +33,7 @@ from importlib import resources
 import numpy as np
 import torch
 from torch.nn.parallel import DistributedDataParallel
+from torch.utils.flop_counter import FlopCounterMode
 
 from ..config import load_config
 from ..models.batches import PaddedSplit
@@ -177,6 +178,12 @@ def time_inference(model: TrajectoryModel, items: list[Item], shape: dict, devic
             "inference_ms_per_assembly": 1000 * seconds / len(items)}
 
 
+def _addmm_inplace_flops(self_shape, a_shape, b_shape, *args, out_shape=None, **kwargs) -> int:
+    """FLOPs of ``C.addmm_(A, B)`` (the token projection's weight gradient), which PyTorch's FLOP
+    counter does not know; it is given the operands' shapes."""
+    return 2 * a_shape[0] * a_shape[1] * b_shape[1]
+
+
 def time_parts(model: TrajectoryModel, train_cfg: TrainConfig, batches: list[dict], warmup: list[dict],
                variant: Variant, loss_points: int, device) -> dict:
     """Milliseconds per optimiser step of each part of a training step, each part timed on
@@ -189,7 +196,10 @@ def time_parts(model: TrajectoryModel, train_cfg: TrainConfig, batches: list[dic
     * ``ms_losses``: identical-part matching and every loss term, forward and backward, on
       poses predicted once before the clock;
     * ``ms_optimiser``: gradient clipping and the optimiser's update.
-    Timed alone, the parts add up to about a full step, not exactly (caches, allocator)."""
+    Timed alone, the parts add up to about a full step, not exactly (caches, allocator).
+    ``gflop_<part>`` is each part's matrix products per step (PyTorch's FLOP counter, one
+    untimed pass): a part far below the machine's matmul rate spends its time elsewhere
+    (small kernels, memory traffic), one near it only gets faster with fewer FLOPs."""
     model = copy.deepcopy(model).train()
     optimiser = speed.make_optimizer(model, train_cfg)
     with torch.no_grad():
@@ -229,10 +239,18 @@ def time_parts(model: TrajectoryModel, train_cfg: TrainConfig, batches: list[dic
             torch.cuda.synchronize()
         return 1000 * (time.perf_counter() - start) / len(batches)
 
-    out = {f"ms_{name}": clock(part) for name, part in
-           (("pointnet", points), ("instructions", instructions), ("model", whole), ("losses", losses))}
-    out["ms_attention"] = out["ms_model"] - out["ms_pointnet"] - out["ms_instructions"]
-    out["ms_optimiser"] = clock(update)  # last: it changes the copy's weights
+    def flops(part) -> float:
+        with FlopCounterMode(display=False, custom_mapping={torch.ops.aten.addmm_: _addmm_inplace_flops}) as counter:
+            for b, pred in zip(batches, predictions[len(warmup):]):
+                part(b, pred)
+        return counter.get_total_flops() / len(batches) / 1e9
+
+    out = {}
+    for name, part in (("pointnet", points), ("instructions", instructions), ("model", whole), ("losses", losses)):
+        out[f"ms_{name}"], out[f"gflop_{name}"] = clock(part), flops(part)
+    for unit in ("ms", "gflop"):
+        out[f"{unit}_attention"] = out[f"{unit}_model"] - out[f"{unit}_pointnet"] - out[f"{unit}_instructions"]
+    out["ms_optimiser"], out["gflop_optimiser"] = clock(update), 0.0  # last: it changes the copy's weights
     return out
 
 
@@ -292,12 +310,15 @@ def training_table(cfg: dict, steps: int = 4, inference: int = 16, device: str =
         ("mean parts per assembly (inference)", r["inference_mean_parts"]),
         ("inference ms per assembly (all steps, all T poses)", r["inference_ms_per_assembly"]),
         ("ms per optimiser step", step_ms),
-        *((f"ms per step, {label} (timed alone; share of a step)", f"{r[key]:.4g} ({100 * r[key] / step_ms:.0f} %)")
-          for key, label in (("ms_pointnet", "PointNet forward + backward"),
-                             ("ms_instructions", "instruction encoder forward + backward"),
-                             ("ms_attention", "part transformer, temporal decoder, pose head forward + backward"),
-                             ("ms_losses", "part matching and losses forward + backward"),
-                             ("ms_optimiser", "gradient clipping and AdamW"))),
+        ("matrix-product GFLOP per optimiser step", r["gflop_model"] + r["gflop_losses"]),
+        *((f"{label}: ms per step (share of a step), GFLOP per step, GFLOP/s",
+           f"{r['ms_' + key]:.4g} ({100 * r['ms_' + key] / step_ms:.0f} %), {r['gflop_' + key]:.3g}, "
+           f"{r['gflop_' + key] / max(r['ms_' + key], 1e-9) * 1000:.3g}")
+          for key, label in (("pointnet", "PointNet forward + backward, timed alone"),
+                             ("instructions", "instruction encoder forward + backward, timed alone"),
+                             ("attention", "part transformer, temporal decoder, pose head forward + backward (the whole model less the two encoders)"),
+                             ("losses", "part matching and losses forward + backward, timed alone"),
+                             ("optimiser", "gradient clipping and AdamW, timed alone"))),
     ]
     table = pd.DataFrame(rows, columns=["metric", "value"])
     table["value"] = table["value"].map(lambda v: f"{v:.4g}" if isinstance(v, float) else str(v))
