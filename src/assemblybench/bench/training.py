@@ -24,8 +24,8 @@ Imports no dataset readers (torch, numpy, scipy; a YAML config is checked agains
 from __future__ import annotations
 
 import argparse
-import json
 import copy
+import json
 import time
 from dataclasses import dataclass
 from importlib import resources
