@@ -117,6 +117,21 @@ def test_a_crashed_run_resumes_to_the_same_model(tmp_path, data, monkeypatch, sc
                           curve_total(tmp_path / "crash" / "trajectory_curve.parquet"))
 
 
+def test_an_order_model_leaves_out_the_trajectory_keys_and_resumes_an_older_checkpoint(tmp_path, data, caplog):
+    train, val = data
+    v = Variant("tiny")
+    fit("order", v, MODEL, config(order_epochs=1, epochs=3), train, val, tmp_path)
+    last = torch.load(tmp_path / "order_last.pt", weights_only=True)
+    assert not {"epochs", "steps", "loss_points"} & set(last["spec"]["train"])
+    # a checkpoint written before the spec left them out still resumes
+    last["spec"]["train"].update(epochs=3, steps=0, loss_points=12)
+    torch.save(last, tmp_path / "order_last.pt")
+    with caplog.at_level("INFO", logger=train_mod.log.name):
+        fit("order", v, MODEL, config(order_epochs=2, epochs=40, loss_points=6), train, val, tmp_path)
+    assert "resuming after epoch 0" in caplog.text
+    assert torch.load(tmp_path / "order.pt", weights_only=True)["epochs"] == 2
+
+
 def test_masked_diagrams_and_pose_only_models_train_and_predict(tmp_path, data):
     train, val = data
     masked = []

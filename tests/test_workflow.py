@@ -58,6 +58,23 @@ def test_a_longer_training_encodes_the_same_features(tmp_path):
     assert features_command("--configfile", str(longer)) == default
 
 
+def test_a_longer_trajectory_training_keeps_the_order_models(tmp_path):
+    """The order models get every train key but those only the trajectory model reads, so more
+    epochs or steps retrain the trajectory models alone; a learning rate reaches both."""
+    def order_commands(overrides: str):
+        extra = tmp_path / "extra.yaml"
+        extra.write_text(overrides)
+        done = snakemake("-n", "-p", "--cores", "2", "results/default/order/assemblydyno-img1-txt1-mask0/order.pt",
+                         "--configfile", str(extra), cwd=tmp_path, timeout=300)
+        assert done.returncode == 0, done.stderr[-3000:]
+        return [line for line in done.stdout.splitlines() if line.startswith("Shell command: assemblybench train --model order")]
+
+    default = order_commands("seed: 0\n")
+    assert len(default) == 1 and '"order_epochs": 15' in default[0] and '"epochs"' not in default[0]
+    assert order_commands("train:\n  epochs: 7\n  steps: 300\n  loss_points: 16\n") == default
+    assert order_commands("train:\n  lr: 2.0e-3\n") != default
+
+
 def test_the_seeds_target_trains_each_other_seed_and_reuses_the_default_models(tmp_path):
     done = snakemake("-n", "--cores", "2", "seeds", cwd=tmp_path, timeout=300)
     assert done.returncode == 0, done.stderr[-3000:]

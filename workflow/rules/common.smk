@@ -8,7 +8,7 @@ from snakemake.utils import validate
 
 from assemblybench.config import check_splits, import_files, schema_path
 from assemblybench.config.digest import stage_digest
-from assemblybench.models.config import load_variants
+from assemblybench.models.config import TRAJECTORY_ONLY_TRAIN_KEYS, load_variants
 
 # the package's own schema (src/assemblybench/config/config.schema.yaml): the stages check against it too
 validate(config, schema=schema_path(), set_default=True)

@@ -13,6 +13,11 @@ wildcard_constraints:
     order_key="|".join(VARIANT_OF_ORDER),
 
 
+# the order models get the train keys they read, so an edit of the trajectory training
+# (epochs, steps, loss_points) leaves them as they are
+ORDER_TRAIN_KEYS = [k for k in config["train"] if k not in TRAJECTORY_ONLY_TRAIN_KEYS]
+
+
 rule train_order:
     input:
         DATASET_TABLES,
@@ -25,7 +30,7 @@ rule train_order:
     benchmark:
         f"{BENCH}/train_order/{{order_key}}.tsv"
     params:
-        config=stage_config("features", "model", "train"),
+        config=stage_config("features", "model", "train", only={"train": ORDER_TRAIN_KEYS}),
         code=stage_digest("train"),
         row=lambda wildcards: order_row(wildcards.order_key),
         variant=lambda wildcards: VARIANT_OF_ORDER[wildcards.order_key],

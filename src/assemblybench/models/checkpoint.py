@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import torch
 
-from .config import ModelConfig, TrainConfig, Variant
+from .config import TRAJECTORY_ONLY_TRAIN_KEYS, ModelConfig, TrainConfig, Variant
 from .order import OrderModel
 from .trajectory import TrajectoryModel
 
@@ -23,13 +23,17 @@ if TYPE_CHECKING:
 
 
 def model_spec(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainConfig, samples: list[Sample]) -> dict:
-    """Everything needed to rebuild a model from its checkpoint."""
+    """Everything needed to rebuild a model from its checkpoint (an order model's without the
+    train keys it never reads)."""
     s = samples[0]
+    train = asdict(train_cfg)
+    if kind == "order":
+        train = {k: v for k, v in train.items() if k not in TRAJECTORY_ONLY_TRAIN_KEYS}
     return {
         "kind": kind,
         "variant": variant.to_dict(),
         "model": asdict(model_cfg),
-        "train": asdict(train_cfg),
+        "train": train,
         "image_dim": int(s.image.shape[-1]),
         "text_dim": int(s.text.shape[-1]),
         "n_times": int(s.trajectories.shape[1]) if variant.predict_trajectory else 1,

@@ -43,6 +43,11 @@ class ModelConfig:
         return build(cls, d, "model")
 
 
+# train keys only the trajectory model reads: an order model's checkpoint and its workflow job
+# leave them out, so that editing them retrains the trajectory models alone
+TRAJECTORY_ONLY_TRAIN_KEYS = ("epochs", "steps", "loss_points")
+
+
 @dataclass
 class TrainConfig:
     epochs: int = 15  # trajectory model

@@ -34,7 +34,7 @@ from ..devices import torch_device
 from ..io import schema
 from ..models.batches import PaddedSplit
 from ..models.checkpoint import build_model, load_checkpoint, model_spec
-from ..models.config import ModelConfig, TrainConfig, Variant
+from ..models.config import TRAJECTORY_ONLY_TRAIN_KEYS, ModelConfig, TrainConfig, Variant
 from ..models.losses import LossWeights, match_targets, total_loss, trajectory_losses
 from ..models.order import OrderModel
 from ..models.trajectory import TrajectoryModel
@@ -237,8 +237,10 @@ def restore_rng(state) -> None:
 
 
 def _resumable(spec: dict) -> dict:
-    """The part of a spec a resumed run must share (more or fewer epochs are fine)."""
-    train = {k: v for k, v in spec["train"].items() if k not in ("epochs", "order_epochs", "steps")}
+    """The part of a spec a resumed run must share (more or fewer epochs are fine; an order
+    model's checkpoint from before its spec left out the trajectory-only keys still counts)."""
+    ignored = {"epochs", "order_epochs", "steps"} | (set(TRAJECTORY_ONLY_TRAIN_KEYS) if spec["kind"] == "order" else set())
+    train = {k: v for k, v in spec["train"].items() if k not in ignored}
     return {**spec, "train": train}
 
 
