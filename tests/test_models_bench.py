@@ -32,7 +32,7 @@ def test_bench_training_writes_throughput_and_inference_time(tmp_path):
     assert len(parts) == 5  # PointNet, instructions, attention and heads, losses, optimiser
     gflop = 0.0
     for value in parts:  # "<ms> (<share> %), <GFLOP>, <GFLOP/s>": the share is that ms of a full step
-        timing, part_gflop, rate = value.split(", ")
+        timing, part_gflop, _ = value.split(", ")
         ms, share = timing.split(" (")
         assert float(share.rstrip(" %)")) == pytest.approx(100 * float(ms) / step_ms, abs=0.5)
         assert float(part_gflop) >= 0
