@@ -38,10 +38,9 @@ from torch.utils.flop_counter import FlopCounterMode
 from ..config import load_config
 from ..models.batches import PaddedSplit
 from ..models.config import ModelConfig, TrainConfig, Variant
-from ..models.losses import match_targets, total_loss, trajectory_losses
 from ..models.trajectory import TrajectoryModel
 from ..training import distributed, speed
-from ..training.loop import optimiser_step, seed_everything, trajectory_step
+from ..training.loop import optimiser_step, prediction_losses, seed_everything, trajectory_step
 
 # the paper's config, shipped with the package (a copy of config/paper.yaml, which a test keeps equal)
 PAPER = resources.files(__package__).joinpath("paper.yaml")
@@ -218,10 +217,7 @@ def time_parts(model: TrajectoryModel, train_cfg: TrainConfig, batches: list[dic
         model(b).sum().backward()
 
     def losses(b, pred):
-        pred = pred.clone().requires_grad_(True)
-        pts = b["points"][:, :, :loss_points]
-        target = match_targets(pred, b["trajectories"][:, :, -pred.shape[2]:], pts, b["groups"], b["mask"])
-        total_loss(trajectory_losses(pred, target, pts, b["mask"]), variant.weights).backward()
+        prediction_losses(pred.clone().requires_grad_(True), b, variant, loss_points)["total"].backward()
 
     def update(_, __):
         torch.nn.utils.clip_grad_norm_(model.parameters(), train_cfg.grad_clip)

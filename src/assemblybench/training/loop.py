@@ -97,9 +97,15 @@ def trajectory_step(model: TrajectoryModel, batch: dict, variant: Variant, loss_
                     forward: ForwardContext = nullcontext) -> dict[str, torch.Tensor]:
     """The loss terms of one batch; `forward` gives the context of the forward pass
     (``training.speed.autocast``); the poses come out in float32 and the losses are float32."""
-    mask = batch["mask"]
     with forward():
         pred = model(batch)  # the true order: part i at step i
+    return prediction_losses(pred, batch, variant, loss_points)
+
+
+def prediction_losses(pred: torch.Tensor, batch: dict, variant: Variant, loss_points: int) -> dict[str, torch.Tensor]:
+    """The loss terms of poses `pred` (B, N, T, 7) against the batch's trajectories, identical
+    parts matched first, and their weighted total."""
+    mask = batch["mask"]
     target = batch["trajectories"][:, :, -pred.shape[2]:]  # T = 1: the final pose only
     pts = batch["points"][:, :, :loss_points]
     target = match_targets(pred, target, pts, batch["groups"], mask)
