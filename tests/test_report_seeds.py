@@ -7,11 +7,14 @@ import pytest
 
 from assemblybench.report.seeds import (
     paired_assemblies,
+    paper_gap_power,
+    pairs_to_resolve,
     seed_summary,
     seed_table,
     seeds_figure,
     seeds_markdown,
     sign_test,
+    smallest_resolved_gap,
 )
 
 
@@ -136,9 +139,41 @@ def test_paired_assemblies_pool_seeds_and_assemblies():
     # PA differences: +0.5, 0, 0, +0.5 -> mean 0.25; sim PA: +0.5, 0, -0.5, 0 -> mean 0
     assert row.pa_diff == pytest.approx(0.25) and row.sim_pa_diff == pytest.approx(0.0)
     assert row.pa_diff_lo <= 0.25 <= row.pa_diff_hi and row.pa_diff_lo >= 0.0
+    # sample sd of (+0.5, 0, 0, +0.5): sqrt(4 * 0.25^2 / 3); of (+0.5, 0, -0.5, 0): sqrt(0.5 / 3)
+    assert row.pa_diff_sd == pytest.approx(0.2886751) and row.sim_pa_diff_sd == pytest.approx(0.4082483)
     # SR: full only on (0, a0); ablation only on (1, a0)
     assert (row.sim_sr_only_reference, row.sim_sr_only_model) == (1, 1) and row.sim_sr_sign_p == 1.0
     assert "full" not in pairs.index
     text = seeds_markdown(seed_table(runs, n_resamples=20), seed_summary(seed_table(runs, n_resamples=20), "full"),
                           "full", pairs=pairs.reset_index())
     assert "| ablation | 4 | +25.0 [" in text and "| 4 | +0.0 [" in text and "| 1 | 1 | 1.00 |" in text
+
+
+def test_pairs_a_gap_needs_by_hand():
+    # z(0.975) + z(0.8) = 1.959964 + 0.841621 = 2.801585; (2.801585 * 0.25 / 0.05)^2 = 196.2 -> 197
+    assert pairs_to_resolve(0.25, 0.05) == 197
+    assert smallest_resolved_gap(0.25, 196) == pytest.approx(2.801585 * 0.25 / 14)
+    # at 90 % confidence: z(0.95) = 1.644854; (2.486475 * 0.25 / 0.05)^2 = 154.6 -> 155
+    assert pairs_to_resolve(0.25, 0.05, level=0.90) == 155
+    assert np.isnan(pairs_to_resolve(0.25, 0.0)) and np.isnan(pairs_to_resolve(0.25, -0.01))
+    assert np.isnan(pairs_to_resolve(float("nan"), 0.05)) and np.isnan(smallest_resolved_gap(0.25, 1))
+
+
+def test_the_paper_gap_of_a_row_and_the_pairs_it_needs():
+    pairs = pd.DataFrame({"variant": ["wo_text", "ablation"], "n_pairs": [180, 180], "n_sim_pairs": [100, 100],
+                          "pa_diff_sd": [0.25, 0.25], "sim_pa_diff_sd": [0.2, 0.2]})
+    out = paper_gap_power(pairs, "assemblydyno", "gt_order").set_index("variant")
+    text = out.loc["wo_text"]
+    # the paper's Table 2, GT order: PA 79.69 - 78.19, sim PA 70.15 - 67.96
+    assert text.pa_paper_gap == pytest.approx(0.015) and text.sim_pa_paper_gap == pytest.approx(0.0219)
+    assert text.pa_pairs_needed == 2181  # (2.801585 * 0.25 / 0.015)^2 = 2180.2
+    assert text.sim_pa_pairs_needed == 655  # (2.801585 * 0.2 / 0.0219)^2 = 654.6
+    assert text.pa_resolved == pytest.approx(2.801585 * 0.25 / np.sqrt(180))
+    ablation = out.loc["ablation"]  # not a row of the paper's table
+    assert np.isnan(ablation.pa_paper_gap) and np.isnan(ablation.pa_pairs_needed) and ablation.pa_resolved > 0
+    table = seed_table(runs(), n_resamples=20)
+    md = seeds_markdown(table, seed_summary(table, "full"), "full", pairs=out.reset_index().assign(
+        **{c: 0.0 for c in ("pa_diff", "pa_diff_lo", "pa_diff_hi", "sim_pa_diff", "sim_pa_diff_lo", "sim_pa_diff_hi")},
+        sim_sr_only_reference=0, sim_sr_only_model=0, sim_sr_sign_p=1.0))
+    assert "| wo_text | 5.2 | +1.50 | 2,181 | 5.6 | +2.19 | 655 |" in md
+    assert "| ablation | 5.2 | - | - | 5.6 | - | - |" in md

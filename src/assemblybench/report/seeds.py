@@ -17,6 +17,10 @@ main comparison again with other seeds and scores every model in one setting:
   interval over the pairs, and the simulated successes of one model but not the other with
   an exact two-sided sign test on them (more pairs than seeds, so narrower than the seeds'
   spread where the models differ assembly by assembly);
+* ``paper_gap_power``: what those pairs can resolve: the smallest true mean difference that a
+  paired comparison of that many pairs, with that spread, finds at 80 % power, and how many
+  pairs the paper's own gap between the two rows would need (a gap of 1.5 points, as the
+  paper's text ablation, is far below what a few hundred pairs resolve);
 * ``seeds_markdown`` and ``seeds_figure``: the tables and the figure for people.
 """
 
@@ -24,16 +28,19 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from statistics import NormalDist
 
 import numpy as np
 import pandas as pd
 
 from ..metrics.stats import bootstrap_interval
 from .generalisation import summarise, write_figure
+from .paper_numbers import MAIN
 from .results import per_assembly
 
 SIMULATED = ("sim_pa", "sim_sr", "start_intersects")  # the last: starts inside placed parts (metrics.start_clearance)
 COMPARED = ("pa", "sim_pa", "sim_sr")  # the metrics the summary and the figure show
+POWER = 0.8  # the chance of finding a true gap that paper_gap_power sizes the pairs for
 
 
 def _aggregate(metrics: pd.DataFrame, setting: str, name: str) -> float:
@@ -106,8 +113,9 @@ def paired_assemblies(runs: list[tuple[int, str, pd.DataFrame]], reference: str,
     """Per variant but `reference`: the (seed, assembly) pairs it shares with the reference
     (``n_pairs``, ``n_sim_pairs`` where both were simulated), the mean paired difference
     reference - variant of PA and sim PA (``pa_diff``, ``sim_pa_diff``) with bootstrap bounds
-    (``_lo``, ``_hi``), the assemblies only the reference / only the variant assembled in
-    simulation (``sim_sr_only_reference``, ``sim_sr_only_model``) and the sign test on them
+    (``_lo``, ``_hi``) and the sample standard deviation of the differences (``_sd``), the
+    assemblies only the reference / only the variant assembled in simulation
+    (``sim_sr_only_reference``, ``sim_sr_only_model``) and the sign test on them
     (``sim_sr_sign_p``)."""
     values = {(s, v): {m: per_assembly(metrics[metrics.setting == setting], m) for m in ("pa", "sim_pa", "sim_sr")}
               for s, v, metrics in runs}
@@ -129,6 +137,7 @@ def paired_assemblies(runs: list[tuple[int, str, pd.DataFrame]], reference: str,
             diff = np.subtract(*paired(variant, m))
             row[count] = len(diff)
             row[f"{m}_diff"] = float(np.mean(diff)) if len(diff) else float("nan")
+            row[f"{m}_diff_sd"] = float(np.std(diff, ddof=1)) if len(diff) > 1 else float("nan")
             row[f"{m}_diff_lo"], row[f"{m}_diff_hi"] = bootstrap_interval(diff, level, n_resamples, seed)
         ref, other = paired(variant, "sim_sr")
         row["sim_sr_only_reference"] = int(np.sum((ref == 1) & (other == 0)))
@@ -136,6 +145,42 @@ def paired_assemblies(runs: list[tuple[int, str, pd.DataFrame]], reference: str,
         row["sim_sr_sign_p"] = sign_test(row["sim_sr_only_reference"], row["sim_sr_only_model"])
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def pairs_to_resolve(sd: float, gap: float, level: float = 0.95, power: float = POWER) -> float:
+    """Pairs a paired comparison needs to find a true mean difference `gap` (two-sided test at
+    `level`, chance `power`), for differences of standard deviation `sd`: the normal
+    approximation ((z_level + z_power) sd / gap)^2, rounded up; NaN where the gap is not
+    positive or the spread unknown."""
+    if not (np.isfinite(sd) and np.isfinite(gap)) or gap <= 0:
+        return float("nan")
+    z = NormalDist().inv_cdf(1 - (1 - level) / 2) + NormalDist().inv_cdf(power)
+    return float(math.ceil((z * sd / gap) ** 2))
+
+
+def smallest_resolved_gap(sd: float, n: int, level: float = 0.95, power: float = POWER) -> float:
+    """The true mean difference that `n` pairs of spread `sd` find with chance `power`:
+    (z_level + z_power) sd / sqrt(n), the inverse of ``pairs_to_resolve``."""
+    if not np.isfinite(sd) or n < 2:
+        return float("nan")
+    z = NormalDist().inv_cdf(1 - (1 - level) / 2) + NormalDist().inv_cdf(power)
+    return float(z * sd / math.sqrt(n))
+
+
+def paper_gap_power(pairs: pd.DataFrame, reference: str, setting: str = "gt_order", level: float = 0.95) -> pd.DataFrame:
+    """``pairs`` (``paired_assemblies``) with, for PA and sim PA: the smallest gap its pairs
+    resolve (``<m>_resolved``), the paper's gap reference - variant in its Table 2
+    (``<m>_paper_gap``, a fraction; NaN for a row the paper does not have) and the pairs that
+    gap needs at the pairs' spread (``<m>_pairs_needed``)."""
+    out = pairs.copy()
+    paper_ref = MAIN.get((setting, reference), {})
+    for m, count in (("pa", "n_pairs"), ("sim_pa", "n_sim_pairs")):
+        paper = [MAIN.get((setting, v), {}) for v in out.variant]
+        gaps = [(paper_ref[m] - p[m]) / 100 if m in paper_ref and m in p else float("nan") for p in paper]
+        out[f"{m}_resolved"] = [smallest_resolved_gap(sd, n, level) for sd, n in zip(out[f"{m}_diff_sd"], out[count])]
+        out[f"{m}_paper_gap"] = gaps
+        out[f"{m}_pairs_needed"] = [pairs_to_resolve(sd, g, level) for sd, g in zip(out[f"{m}_diff_sd"], gaps)]
+    return out
 
 
 def _pct(value: float) -> str:
@@ -177,6 +222,18 @@ def seeds_markdown(table: pd.DataFrame, summary: pd.DataFrame, reference: str, l
                     f"{100 * r[f'{m}_diff']:+.1f} [{100 * r[f'{m}_diff_lo']:+.1f}, {100 * r[f'{m}_diff_hi']:+.1f}]")
             lines.append(f"| {r['variant']} | {r['n_pairs']} | {diff('pa')} | {r['n_sim_pairs']} | {diff('sim_pa')} | "
                          f"{r['sim_sr_only_reference']} | {r['sim_sr_only_model']} | {r['sim_sr_sign_p']:.2f} |")
+    if pairs is not None and len(pairs) and "pa_pairs_needed" in pairs:
+        lines += ["", f"| {reference} - model | " + " | ".join(
+            f"{names[m]}: smallest gap the pairs resolve (points) | {names[m]}: the paper's gap (points) | "
+            f"{names[m]}: pairs the paper's gap needs" for m in ("pa", "sim_pa")) + " |", "|---|" + "---|" * 6]
+        for r in pairs.to_dict("records"):
+            cells = []
+            for m in ("pa", "sim_pa"):
+                needed = r[f"{m}_pairs_needed"]
+                cells += [f"{100 * r[f'{m}_resolved']:.1f}" if np.isfinite(r[f"{m}_resolved"]) else "-",
+                          f"{100 * r[f'{m}_paper_gap']:+.2f}" if np.isfinite(r[f"{m}_paper_gap"]) else "-",
+                          f"{int(needed):,}" if np.isfinite(needed) else "-"]
+            lines.append(f"| {r['variant']} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..config import load_config
 from ..logs import log_to
-from ..report.seeds import paired_assemblies, seed_summary, seed_table, seeds_figure, seeds_markdown
+from ..report.seeds import POWER, paired_assemblies, paper_gap_power, seed_summary, seed_table, seeds_figure, seeds_markdown
 from .generalisation import _numbered_runs, _stats_kw
 
 log = logging.getLogger(__name__)
@@ -20,7 +20,8 @@ def run_seeds_table(args) -> None:
     runs = _numbered_runs(args.run, "SEED")
     table = seed_table(runs, args.setting, **kw)
     summary = seed_summary(table, args.reference)
-    pairs = paired_assemblies(runs, args.reference, args.setting, **kw)
+    pairs = paper_gap_power(paired_assemblies(runs, args.reference, args.setting, **kw), args.reference, args.setting,
+                            kw["level"])
     Path(args.out_csv).parent.mkdir(parents=True, exist_ok=True)
     table.to_csv(args.out_csv, index=False)
     summary.to_csv(Path(args.out_csv).with_name(Path(args.out_csv).stem + "_summary.csv"), index=False)
@@ -38,9 +39,12 @@ def run_seeds_table(args) -> None:
         f"Every seed trains the trajectory model again (initial weights, dropout, batch order, the points drawn "
         f"per part); the test inputs and the order model stay those of the default run. Sample standard "
         f"deviation over the seeds; the paired difference compares two variants trained with the same seed, and "
-        f"the last table pools every (seed, test assembly) pair of the two (bootstrap over the pairs). "
+        f"the third table pools every (seed, test assembly) pair of the two (bootstrap over the pairs). "
         f"Starts inside placed parts: the share of test steps whose commanded start intersects a part placed "
-        f"before it (most of those rollouts fail; table rollout_starts).\n\n"
+        f"before it (most of those rollouts fail; table rollout_starts). The fourth table says what the pairs can "
+        f"tell: the smallest true mean difference that a paired test at {kw['level']:.0%} over that many pairs, with "
+        f"the spread of their differences, finds with {POWER:.0%} power (normal approximation), the paper's own "
+        f"gap between the two rows (its Table 2) and how many pairs at this spread that gap needs.\n\n"
         + seeds_markdown(table, summary, args.reference, kw["level"], pairs))
     seeds_figure(table, Path(args.figure))
     log.info("seeds: %d runs of %d variants -> %s, %s.png", len(table), table.variant.nunique(), args.out_md, args.figure)
