@@ -233,7 +233,8 @@ def test_full_fixture_through_every_table():
 def test_start_table_shows_shares_counts_and_gaps_with_the_replayed_truth_first():
     start = {"n_checked_starts": 296, "start_intersects": 0.7, "n_sim_checked_starts": 32, "sim_start_intersects": 0.6875,
              "sim_failed_intersecting_start": 0.90909, "sim_failed_clear_start": 0.1, "start_gap_q25": 0.0,
-             "start_gap_q50": 0.0, "start_gap_q75": 0.0328, "approach_reach_q50": 0.4651, "approach_cos_q50": 0.9083}
+             "start_gap_q50": 0.0, "start_gap_q75": 0.0328, "approach_reach_q50": 0.4651, "approach_cos_q50": 0.9083,
+             "start_intersects_approach": 0.3125, "start_intersects_pose": 0.25}
     metrics = {("assemblydyno", "gt_order"): metrics_frame("assemblydyno", "gt_order", start),
                ("manualpa", "gt_order"): metrics_frame("manualpa", "gt_order", {"pa": 0.4})}  # evaluated, no rollouts
     gt_sim = metrics_frame("ground_truth", "gt_order", {"n_checked_starts": 30, "start_intersects": 0.0,
@@ -247,6 +248,9 @@ def test_start_table_shows_shares_counts_and_gaps_with_the_replayed_truth_first(
     assert _cell(table, "Start gap 50% (% size)", Model=rt.GROUND_TRUTH_LABEL, **gt) == "3.8"
     assert _cell(table, "Steps", Model="AssemblyDyno", **gt) == "296"
     assert _cell(table, "Start inside placed parts (%)", Model="AssemblyDyno", **gt) == "70.0"
+    assert _cell(table, "Start inside, predicted approach from the true pose (%)", Model="AssemblyDyno", **gt) == "31.2"
+    assert _cell(table, "Start inside, true approach from the predicted pose (%)", Model="AssemblyDyno", **gt) == "25.0"
+    assert _cell(table, "Start inside, true approach from the predicted pose (%)", Model=rt.GROUND_TRUTH_LABEL, **gt) == "n/a"
     assert _cell(table, "Simulated steps", Model="AssemblyDyno", **gt) == "32"
     assert _cell(table, "Simulated: start inside (%)", Model="AssemblyDyno", **gt) == "68.8"
     assert _cell(table, "Failed, start inside (%)", Model="AssemblyDyno", **gt) == "90.9"

@@ -8,7 +8,7 @@ import pytest
 import trimesh
 
 from assemblybench.metrics.evaluation import start_rows
-from assemblybench.metrics.start_clearance import start_gaps
+from assemblybench.metrics.start_clearance import carried_start, decomposed_start_gaps, start_gaps
 from assemblybench.sim.scenes import block_with_hole, peg
 
 IDENTITY = [1.0, 0, 0, 0]
@@ -79,6 +79,51 @@ def test_start_rows_count_by_hand():
     assert start_rows([SimpleNamespace(start_gap=None, sim_failed=np.array([True]))], (0.5,)) == []
     static = {r["metric"] for r in start_rows(results[2:3], (0.5,))}
     assert "start_intersects" in static and not any(m.startswith("sim_") for m in static)
+    assert "start_intersects_approach" not in static  # the counterfactual starts were not measured
+
+
+def test_start_rows_share_of_the_counterfactual_starts_over_their_own_parts():
+    results = [SimpleNamespace(start_gap=np.array([np.nan, 0.0, 0.2]), sim_failed=None,
+                               start_gap_approach=np.array([np.nan, 0.1, 0.0]), start_gap_pose=np.array([np.nan, 0.0, 0.0])),
+               SimpleNamespace(start_gap=np.array([0.0, np.nan, 0.4]), sim_failed=None,  # predicted first: part 1
+                               start_gap_approach=np.array([np.nan, 0.3, 0.2]), start_gap_pose=np.array([0.2, np.nan, 0.1]))]
+    rows = {r["metric"]: r["value"] for r in start_rows(results, (0.5,))}
+    assert rows["start_intersects"] == pytest.approx(2 / 4)
+    assert rows["start_intersects_approach"] == pytest.approx(1 / 4)  # 0.1, 0, 0.3, 0.2
+    assert rows["start_intersects_pose"] == pytest.approx(2 / 4)  # 0, 0, 0.2, 0.1
+
+
+def test_a_carried_start_keeps_the_motion_translation_and_its_turn_about_the_part():
+    quarter = [np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4)]  # 90 degrees about z
+    start, final = np.array([*quarter, 1.0, 2.0, 3.5]), np.array([*IDENTITY, 1.0, 2.0, 3.0])
+    onto = np.array([*quarter, -1.0, 0.0, 0.0])
+    carried = carried_start(start, final, onto)
+    assert carried[4:] == pytest.approx([-1.0, 0.0, 0.5])  # the same 0.5 up
+    assert carried[:4] == pytest.approx([0.0, 0.0, 0.0, 1.0], abs=1e-12)  # two quarter turns: 180 degrees about z
+    assert carried_start(final, final, onto) == pytest.approx(onto)
+
+
+def test_a_short_approach_and_a_misplaced_base_are_told_apart():
+    box = trimesh.creation.box((1.0, 1.0, 1.0))
+    # truth: a base at the origin, part 1 comes in from x = 1.5 to 1.0 (its start 0.5 clear of the base)
+    true = np.stack([still(0, 0, 0), path([1.5, 0, 0], [1.0, 0, 0])])
+    steps = np.array([0, 1.0])
+    # the approach is wrong: part 1 placed right but started at x = 0.9, inside the base
+    short = np.stack([still(0, 0, 0), path([0.9, 0, 0], [1.0, 0, 0])])
+    approach, pose = decomposed_start_gaps([box, box], short, steps, true, 1.0)
+    assert start_gaps([box, box], short, steps, 1.0)[1] == 0.0
+    assert approach[1] == 0.0 and pose[1] == pytest.approx(0.5)
+    # the poses are wrong: part 1's motion is the true one, but the base is predicted 0.8 too far in x
+    shifted = np.stack([still(0.8, 0, 0), path([1.5, 0, 0], [1.0, 0, 0])])
+    approach, pose = decomposed_start_gaps([box, box], shifted, steps, true, 1.0)
+    assert start_gaps([box, box], shifted, steps, 1.0)[1] == 0.0
+    assert approach[1] == pytest.approx(0.5) and pose[1] == 0.0
+    assert np.isnan(approach[0]) and np.isnan(pose[0])  # the first part meets nothing
+    # a part without a prediction has neither; the others still meet it where it truly stands
+    missing = short.copy()
+    missing[0] = np.nan
+    approach, pose = decomposed_start_gaps([box, box], missing, steps, true, 1.0)
+    assert np.isnan(approach[0]) and approach[1] == 0.0 and np.isnan(pose).all()
 
 
 def test_a_real_automate_plug_intersects_when_shifted_sideways_in_its_socket_and_is_clear_above_it():

@@ -39,7 +39,7 @@ from ..sim.config import SimConfig, simulated_ids, subset_ids
 from .breakdown import text_effect
 from .config import MetricsConfig
 from .evaluation import AssemblyResult, GroundTruth, evaluate_assembly, metric_rows
-from .start_clearance import start_gaps
+from .start_clearance import decomposed_start_gaps, start_gaps
 
 log = logging.getLogger(__name__)
 
@@ -207,7 +207,10 @@ def evaluate_tables(gts: list[GroundTruth], predictions: pd.DataFrame, rollouts:
             results.append(evaluate_assembly(gt, poses, steps if setting == "standard" else None, cfg, executed, failed))
             if meshes is not None:
                 # the simulator's order: a part's start meets the parts predicted at earlier steps
-                results[-1].start_gap = start_gaps(meshes(gt), poses, steps, gt.scale)
+                parts = meshes(gt)
+                results[-1].start_gap = start_gaps(parts, poses, steps, gt.scale)
+                results[-1].start_gap_approach, results[-1].start_gap_pose = decomposed_start_gaps(
+                    parts, poses, steps, gt.trajectories, gt.scale)
         frames.append(metric_rows(results, cfg, variant, setting, seed))
         log.info("%s/%s: %s", variant, setting, _headline(frames[-1]))
     failures_frame = pd.DataFrame(failures, columns=schema.REJECTS.names)

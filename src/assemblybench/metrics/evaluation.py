@@ -38,7 +38,12 @@ Metric names (aggregate rows leave assembly_id/part_id/step/k/category null):
 - aggregate, where the start gaps were measured (``start_clearance``):
   ``n_checked_starts`` (parts placed after the first), ``n_intersecting_starts``,
   ``start_intersects`` (their share) and ``start_gap_q25/q50/q75`` over every
-  evaluated assembly; with rollouts, over the simulated ones,
+  evaluated assembly, and where the two counterfactual starts were measured
+  (``start_clearance.decomposed_start_gaps``) ``start_intersects_approach``
+  (the predicted approach from the true final pose) and ``start_intersects_pose``
+  (the true approach from the predicted final pose), each over the parts it was
+  measured on; with
+  rollouts, over the simulated ones,
   ``n_sim_checked_starts``, ``sim_start_intersects`` and the failure shares
   ``sim_failed_intersecting_start`` and ``sim_failed_clear_start``.
 - aggregate: ``n_approaches`` (parts that truly move and have a prediction),
@@ -132,6 +137,8 @@ class AssemblyResult:
     approach_cos: np.ndarray | None = None  # (N,) cosine of predicted and true approach
     approach_length: np.ndarray | None = None  # (N,) length of the true approach (normalised units)
     start_gap: np.ndarray | None = None  # (N,) gap of the commanded start to earlier parts, 0: intersects (start_clearance); NaN: first part
+    start_gap_approach: np.ndarray | None = None  # (N,) the same for the predicted approach from the true final pose
+    start_gap_pose: np.ndarray | None = None  # (N,) the same for the true approach from the predicted final pose
 
     @property
     def sim_fcd(self) -> np.ndarray:
@@ -213,6 +220,12 @@ def start_rows(results: list[AssemblyResult], quartiles) -> list[dict]:
             _row("start_intersects", np.mean(gap[moving] <= 0) if moving.any() else np.nan)]
     for q, v in zip(quartiles, quantiles(gap[moving], quartiles)):
         rows.append(_row(f"start_gap_q{round(q * 100)}", v))
+    for name in ("approach", "pose"):
+        parts = [getattr(r, f"start_gap_{name}", None) for r in checked]
+        if all(p is not None for p in parts):
+            other = np.concatenate(parts)
+            measured = np.isfinite(other)  # in the standard setting its first part may differ from the commanded one's
+            rows.append(_row(f"start_intersects_{name}", np.mean(other[measured] <= 0) if measured.any() else np.nan))
     simulated = [r for r in checked if r.sim_failed is not None]
     if simulated:
         gap = np.concatenate([r.start_gap for r in simulated])

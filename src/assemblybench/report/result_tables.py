@@ -313,6 +313,8 @@ def simulator_table(gt_sim: pd.DataFrame | None, exceptions: pd.DataFrame | None
 _START_COLUMNS = {
     "n_checked_starts": "Steps",
     "start_intersects": "Start inside placed parts (%)",
+    "start_intersects_approach": "Start inside, predicted approach from the true pose (%)",
+    "start_intersects_pose": "Start inside, true approach from the predicted pose (%)",
     "start_gap_q25": "Start gap 25% (% size)",
     "start_gap_q50": "Start gap 50% (% size)",
     "start_gap_q75": "Start gap 75% (% size)",

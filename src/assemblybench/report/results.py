@@ -25,7 +25,8 @@ SETTINGS = ("standard", "gt_order")
 # metric name -> factor to the paper's units
 _CHAMFER = ("scd", "acd", "fcd", "macd", "mfcd", "part_cd")
 _SHARE = ("pa", "sr", "sim_pa", "sim_sr", "seated_pa", "seated_sr",
-          "start_intersects", "sim_start_intersects", "sim_failed_intersecting_start", "sim_failed_clear_start")
+          "start_intersects", "start_intersects_approach", "start_intersects_pose", "sim_start_intersects",
+          "sim_failed_intersecting_start", "sim_failed_clear_start")
 _PERCENT_OF_SIZE = ("seat_dist", "start_gap")  # normalised lengths shown in % of the assembly's longest side
 _PERCENT_OF_TRUE = ("approach_reach",)  # shares of the true approach (metrics.approach)
 
