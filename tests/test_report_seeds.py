@@ -7,8 +7,8 @@ import pytest
 
 from assemblybench.report.seeds import (
     paired_assemblies,
-    paper_gap_power,
     pairs_to_resolve,
+    paper_gap_power,
     seed_summary,
     seed_table,
     seeds_figure,

@@ -8,7 +8,15 @@ from pathlib import Path
 
 from ..config import load_config
 from ..logs import log_to
-from ..report.seeds import POWER, paired_assemblies, paper_gap_power, seed_summary, seed_table, seeds_figure, seeds_markdown
+from ..report.seeds import (
+    POWER,
+    paired_assemblies,
+    paper_gap_power,
+    seed_summary,
+    seed_table,
+    seeds_figure,
+    seeds_markdown,
+)
 from .generalisation import _numbered_runs, _stats_kw
 
 log = logging.getLogger(__name__)
