@@ -86,6 +86,17 @@ def test_the_seeds_target_trains_each_other_seed_and_reuses_the_default_models(t
     assert "seed0" not in plan and "variants/wo_lsr/" not in plan  # no retraining, no other variant
 
 
+def test_the_larger_scaling_config_trains_both_models_at_five_sizes_on_a_dataset_of_its_own(tmp_path):
+    done = snakemake("-n", "--cores", "2", "scaling", "--configfile", str(REPO / "config" / "scaling_960.yaml"),
+                     cwd=tmp_path, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    plan = done.stdout
+    for variant in ("assemblydyno", "manualpa"):
+        for size in (60, 120, 240, 480, 960):
+            assert f"results/scale1200/scaling/{variant}/n{size}/metrics.parquet" in plan
+    assert "results/scale1200/dataset/" in plan and "results/default/" not in plan
+
+
 def test_seeds_on_their_own_sim_subset_simulate_the_default_models_too(tmp_path):
     own = tmp_path / "all_simulated.yaml"
     own.write_text("seeds:\n  sim_assemblies: 0\n")
