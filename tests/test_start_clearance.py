@@ -1,5 +1,6 @@
 """Start gaps of commanded trajectories: exact distances between boxes, touching and a peg started
-inside a block (gap 0), the simulator's order, and the aggregate rows built from them."""
+inside a block (gap 0), the simulator's order, the two counterfactual starts that tell a short
+approach from misplaced poses, and the aggregate rows built from them."""
 
 from types import SimpleNamespace
 
