@@ -147,6 +147,12 @@ def paired_assemblies(runs: list[tuple[int, str, pd.DataFrame]], reference: str,
     return pd.DataFrame(rows)
 
 
+def _z_sum(level: float, power: float) -> float:
+    """z of a two-sided test at `level` plus z of `power`: the gap, in standard errors, that
+    such a test finds with that chance."""
+    return NormalDist().inv_cdf(1 - (1 - level) / 2) + NormalDist().inv_cdf(power)
+
+
 def pairs_to_resolve(sd: float, gap: float, level: float = 0.95, power: float = POWER) -> float:
     """Pairs a paired comparison needs to find a true mean difference `gap` (two-sided test at
     `level`, chance `power`), for differences of standard deviation `sd`: the normal
@@ -154,8 +160,7 @@ def pairs_to_resolve(sd: float, gap: float, level: float = 0.95, power: float = 
     positive or the spread unknown."""
     if not (np.isfinite(sd) and np.isfinite(gap)) or gap <= 0:
         return float("nan")
-    z = NormalDist().inv_cdf(1 - (1 - level) / 2) + NormalDist().inv_cdf(power)
-    return float(math.ceil((z * sd / gap) ** 2))
+    return float(math.ceil((_z_sum(level, power) * sd / gap) ** 2))
 
 
 def smallest_resolved_gap(sd: float, n: int, level: float = 0.95, power: float = POWER) -> float:
@@ -163,8 +168,7 @@ def smallest_resolved_gap(sd: float, n: int, level: float = 0.95, power: float =
     (z_level + z_power) sd / sqrt(n), the inverse of ``pairs_to_resolve``."""
     if not np.isfinite(sd) or n < 2:
         return float("nan")
-    z = NormalDist().inv_cdf(1 - (1 - level) / 2) + NormalDist().inv_cdf(power)
-    return float(z * sd / math.sqrt(n))
+    return float(_z_sum(level, power) * sd / math.sqrt(n))
 
 
 def paper_gap_power(pairs: pd.DataFrame, reference: str, setting: str = "gt_order", level: float = 0.95) -> pd.DataFrame:
