@@ -51,6 +51,7 @@ def fake_run(root: Path, *, optional: bool = False) -> Path:
         (results / "tables" / "seeds.md").write_text("Training seeds, gt_order setting.\n\n| Model | seed | PA (%) |\n"
                                                      "|---|---|---|\n| assemblydyno | 1 | 41.2 |\n")
         (results / "figures" / "seeds.png").write_bytes(b"png of seeds")
+        (results / "tables" / "targets.md").write_text("| Target | Met |\n|---|---|\n| AssemblyDyno static PA at least 40 % | yes |\n")
         (results / "tables" / "rollout_starts.md").write_text("### Where rollouts fail: intersecting starts\n\n"
                                                               "| Model | Start inside placed parts (%) |\n|---|---|\n"
                                                               "| AssemblyDyno | 68.8 |\n")
@@ -110,7 +111,7 @@ def test_a_changed_run_rewrites_only_the_block_and_the_changed_figure(repo):
 def test_absent_optional_files_are_left_out(repo):
     update_readme(fake_run(repo), repo / "README.md", repo / "docs")
     new = block(repo / "README.md")
-    for absent in ("Where rollouts fail", "Fit vs generalisation", "Training seeds", "seeds.png", "Data scaling", "data_scaling", "dataset_stats"):
+    for absent in ("Targets of the run", "Where rollouts fail", "Fit vs generalisation", "Training seeds", "seeds.png", "Data scaling", "data_scaling", "dataset_stats"):
         assert absent not in new, absent
     # no placeholder either: the one heading is the main table's, the two images the run's
     assert [line for line in new.splitlines() if line.startswith("#")] == ["### Part assembly results (Table 2)"]
@@ -127,6 +128,10 @@ def test_optional_tables_and_figures_are_shown_when_the_run_has_them(repo):
     # right below the main table, with the report's caption
     starts = new[new.index("### Where rollouts fail"):new.index("### Fit vs generalisation")]
     assert new.index("### Part assembly results") < new.index("### Where rollouts fail")
+    # the targets between them, headed and captioned by the report's names
+    targets = new[new.index("### Targets of the run"):new.index("### Where rollouts fail")]
+    assert new.index("### Part assembly results") < new.index("### Targets of the run")
+    assert "| AssemblyDyno static PA at least 40 % | yes |" in targets and "Resolved at 95 %" in targets
     assert "| AssemblyDyno | 68.8 |" in starts and "Ground truth: the dataset's true trajectories" in starts
     seeds = new[new.index("### Training seeds"):new.index("### Data scaling")]
     assert "| assemblydyno | 1 | 41.2 |" in seeds and "![Training seeds](docs/seeds.png)" in seeds

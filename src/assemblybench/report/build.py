@@ -20,6 +20,7 @@ from ..io.dataset import Dataset
 from . import figures
 from . import paper_numbers as paper
 from . import result_tables as rt
+from .targets import targets_table
 from .names import EXTRA_FIGURES, EXTRA_TABLES, FIGURES, TABLES
 from .page import Section, report_page, write_page
 from .results import load_metrics
@@ -99,6 +100,7 @@ def result_tables(inputs: ReportInputs) -> dict[str, pd.DataFrame]:
     exceptions = _read(inputs.gt_sim_exceptions, schema.GT_SIM_EXCEPTIONS)
     return {
         "main": rt.main_table(metrics),
+        "targets": targets_table(metrics),
         "rollout_starts": rt.start_table(metrics, gt_sim),
         "per_category": rt.category_table(metrics),
         "loss_ablation": rt.ablation_table(metrics, variants=inputs.variants),

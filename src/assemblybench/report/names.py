@@ -20,6 +20,14 @@ TABLES = {
              "the mean training final pose of its family and kind), heuristic trajectory; "
              "\u2020: a learned model whose static PA does not beat the better of them (column Note). "
              "'not run': the variant was not trained or evaluated; 'n/a': the run produced no such number."),
+    "targets": ("Targets of the run", "GT part order, the report's split. The claims the default run is held to, "
+                "checked on this run's numbers (report/targets.py). Met: the point values meet the target. Resolved "
+                "at 95 %: the run's test assemblies can tell; a threshold when AssemblyDyno's bootstrap interval over "
+                "assemblies lies on one side of it (against the baseline's point value for the 3x target), a PA "
+                "comparison when the paired interval of the difference over the same assemblies excludes 0, a "
+                "simulated SR comparison when the exact sign test on the assemblies only one of the two assembled "
+                "gives p < 0.05. One training per variant; the seeds study (target seeds) repeats the comparisons "
+                "over training seeds."),
     "rollout_starts": ("Where rollouts fail: intersecting starts", "Beyond the paper. A rollout starts the moving part "
                        "at the first pose of its commanded trajectory, among the parts of earlier steps fixed at their "
                        "final poses; a start whose mesh intersects them is pushed out at once, mostly far beyond the "
