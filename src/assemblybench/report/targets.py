@@ -1,8 +1,8 @@
 """The model targets of the default run, checked on the run's own metrics.
 
-A results table shows numbers; this table says which of the claims the run is held to
-those numbers meet, so a reader need not work it out (and a stale sentence cannot say
-otherwise). GT part order, the report's split:
+The result tables give numbers; this table says which of the run's claims they meet, so
+that no reader has to work it out and no hand-written sentence about them can go stale.
+GT part order, the report's split:
 
 * AssemblyDyno's static PA is at least ``PA_FLOOR`` (40 %);
 * ... and at least ``BASELINE_FACTOR`` (3) times the better sanity baseline's;
@@ -139,7 +139,7 @@ def _sim_sr_comparison(metrics: MetricsTables, other: str, level: float) -> dict
     if a.empty:
         return _row(target, paper_text, "not simulated", "n/a", "n/a")
     runs = [(0, v, metrics[(v, SETTING)]) for v in (REFERENCE, other)]
-    pair = paired_assemblies(runs, REFERENCE, SETTING).iloc[0]
+    pair = paired_assemblies(runs, REFERENCE, SETTING, level).iloc[0]
     only_ref, only_other, p = int(pair["sim_sr_only_reference"]), int(pair["sim_sr_only_model"]), pair["sim_sr_sign_p"]
     n = len(a)
     measured = (f"{int(np.sum(a.to_numpy() == 1))} of {n} assemblies against {int(np.sum(b.to_numpy() == 1))} of {n}; "
