@@ -20,11 +20,11 @@ from ..io.dataset import Dataset
 from . import figures
 from . import paper_numbers as paper
 from . import result_tables as rt
-from .targets import targets_table
 from .names import EXTRA_FIGURES, EXTRA_TABLES, FIGURES, TABLES
 from .page import Section, report_page, write_page
 from .results import load_metrics
 from .tables import write_tables
+from .targets import targets_table
 
 log = logging.getLogger(__name__)
 
