@@ -63,6 +63,17 @@ def _paper(variant: str, metric: str) -> float | None:
     return paper.MAIN.get((SETTING, variant), {}).get(metric)
 
 
+def _paper_against(metric: str, first: str, second: str) -> str:
+    """The paper's `metric` of two variants, "<first> % against <second> %"; "-" if it has either not."""
+    a, b = _paper(first, metric), _paper(second, metric)
+    return f"{a:.2f} % against {b:.2f} %" if a is not None and b is not None else "-"
+
+
+def _missing(metrics: MetricsTables, *variants: str) -> list[str]:
+    """The variants of `variants` that the run has no METRICS table of."""
+    return [v for v in variants if (v, SETTING) not in metrics]
+
+
 def _pa_interval(frame: pd.DataFrame, level: float, n_resamples: int, seed: int) -> tuple[float, float]:
     values = per_assembly(frame, "pa").to_numpy()
     return bootstrap_interval(values, level, n_resamples, seed) if len(values) else (math.nan, math.nan)
@@ -89,7 +100,7 @@ def targets_table(metrics: MetricsTables, level: float = 0.95, n_resamples: int 
     target = f"{label(REFERENCE)} static PA at least {BASELINE_FACTOR:g}x the better sanity baseline"
     baselines = [(b, aggregate(metrics[(b, SETTING)])["pa"]) for b in paper.SANITY_BASELINES if (b, SETTING) in metrics]
     if ref is None or not baselines:
-        rows.append(_not_run(target, "-", [v for v in (REFERENCE, *paper.SANITY_BASELINES) if (v, SETTING) not in metrics]))
+        rows.append(_not_run(target, "-", _missing(metrics, REFERENCE, *paper.SANITY_BASELINES)))
     else:
         best, best_pa = max(baselines, key=lambda b: b[1])
         pa = aggregate(ref)["pa"]
@@ -110,9 +121,8 @@ def _pa_comparison(metrics: MetricsTables, other: str, level: float, n_resamples
     """`other`'s static PA below the reference's, paired over the assemblies both were scored on."""
     label = paper.label
     target = f"{label(other)} static PA below {label(REFERENCE)}"
-    ours, theirs = _paper(REFERENCE, "pa"), _paper(other, "pa")
-    paper_text = f"{theirs:.2f} % against {ours:.2f} %" if ours is not None and theirs is not None else "-"
-    missing = [v for v in (REFERENCE, other) if (v, SETTING) not in metrics]
+    paper_text = _paper_against("pa", other, REFERENCE)
+    missing = _missing(metrics, REFERENCE, other)
     if missing:
         return _not_run(target, paper_text, missing)
     runs = [(0, v, metrics[(v, SETTING)]) for v in (REFERENCE, other)]
@@ -128,9 +138,8 @@ def _sim_sr_comparison(metrics: MetricsTables, other: str, level: float) -> dict
     """The reference's simulated SR above `other`'s, over the assemblies both were simulated on."""
     label = paper.label
     target = f"{label(REFERENCE)} sim SR above {label(other)}"
-    ours, theirs = _paper(REFERENCE, "sim_sr"), _paper(other, "sim_sr")
-    paper_text = f"{ours:.2f} % against {theirs:.2f} %" if ours is not None and theirs is not None else "-"
-    missing = [v for v in (REFERENCE, other) if (v, SETTING) not in metrics]
+    paper_text = _paper_against("sim_sr", REFERENCE, other)
+    missing = _missing(metrics, REFERENCE, other)
     if missing:
         return _not_run(target, paper_text, missing)
     a = per_assembly(metrics[(REFERENCE, SETTING)], "sim_sr")
