@@ -8,12 +8,19 @@ from __future__ import annotations
 
 import numpy as np
 
+# a quaternion component this small is zero up to rounding when its sign is chosen
+QUAT_SIGN_TIE = 1e-12
+
 
 def quat_normalize(q: np.ndarray) -> np.ndarray:
-    """Unit quaternion(s) with w >= 0 (q and -q are the same rotation)."""
+    """Unit quaternion(s) with w >= 0 (q and -q are the same rotation).
+
+    A half turn has w = 0 up to rounding, and rounding would pick its sign: there the first
+    of x, y, z that is clearly non-zero is made positive instead."""
     q = np.asarray(q, dtype=float)
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    return np.where(q[..., :1] < 0, -q, q)
+    lead = np.argmax(np.abs(q) > QUAT_SIGN_TIE, axis=-1)[..., None]
+    return np.where(np.take_along_axis(q, lead, axis=-1) < 0, -q, q)
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
