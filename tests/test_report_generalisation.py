@@ -25,6 +25,9 @@ def test_summary_reads_aggregates_and_bootstraps_assemblies():
     assert math.isnan(s["start_intersects"])  # not measured
     measured = pd.concat([metrics("m", [1.0]), metrics("m", [1.0]).iloc[:1].assign(metric="start_intersects", value=0.25)])
     assert summarise(measured, n_resamples=20)["start_intersects"] == 0.25
+    assert math.isnan(summarise(measured, n_resamples=20)["approach_reach"])
+    reach = pd.concat([measured, metrics("m", [1.0]).iloc[:1].assign(metric="approach_reach_q50", value=0.7)])
+    assert summarise(reach, n_resamples=20)["approach_reach"] == 0.7
     with pytest.raises(ValueError, match="standard"):
         summarise(metrics("m", [1.0]), setting="standard")
 
@@ -42,6 +45,12 @@ def test_fit_table_puts_train_beside_test():
     assert text.splitlines()[0].endswith("| train starts inside placed parts (%) | test starts inside placed parts (%) |")
     assert text.splitlines()[1] == "|---" * 9 + "|"
     assert text.splitlines()[2].endswith("| 50.0 | - |")
+    # the approach measures get their own column pairs, in a fixed order, once measured
+    table["approach_reach"] = [0.74, 0.73, 0.5, 0.4]
+    lines = fit_markdown(table).splitlines()
+    assert lines[0].endswith("| test starts inside placed parts (%) | train approach reach 50% (% of true) | "
+                             "test approach reach 50% (% of true) |")
+    assert lines[1] == "|---" * 11 + "|" and lines[2].endswith("| 50.0 | - | 74.0 | 73.0 |")
 
 
 def test_scaling_table_and_figure(tmp_path):

@@ -20,12 +20,18 @@ import pandas as pd
 from ..metrics.stats import bootstrap_interval
 
 SUMMARY = ("pa", "sr", "scd")
+# the fit table's optional column pairs: summarise's key, the column's name after "train" / "test"
+FIT_START_COLUMNS = (("start_intersects", "starts inside placed parts (%)"),
+                     ("start_intersects_approach", "predicted approach from the true pose inside (%)"),
+                     ("approach_reach", "approach reach 50% (% of true)"))
 
 
 def summarise(metrics: pd.DataFrame, setting: str = "gt_order", level: float = 0.95, n_resamples: int = 1000,
               seed: int = 0) -> dict[str, float]:
-    """PA, SR, SCD of one METRICS table in `setting`, with a bootstrap interval of PA and the assembly count,
-    and the share of starts inside placed parts (``metrics.start_clearance``; NaN where not measured)."""
+    """PA, SR, SCD of one METRICS table in `setting`, with a bootstrap interval of PA and the assembly count;
+    where measured (NaN otherwise) the share of starts inside placed parts (``metrics.start_clearance``),
+    the share of predicted approaches that, started from the true final pose, intersect the true assembly
+    (``start_intersects_approach``), and the median reach of the predicted approach (``approach_reach``)."""
     m = metrics[metrics.setting == setting]
     if m.empty:
         raise ValueError(f"no {setting} rows in the metrics table")
@@ -37,7 +43,9 @@ def summarise(metrics: pd.DataFrame, setting: str = "gt_order", level: float = 0
     per_assembly = m[m.assembly_id.notna() & m.part_id.isna() & m.step.isna() & (m.metric == "pa")].value.to_numpy()
     lo, hi = bootstrap_interval(per_assembly, level, n_resamples, seed) if len(per_assembly) else (np.nan, np.nan)
     return {**{k: float(values[k]) for k in SUMMARY}, "pa_lo": lo, "pa_hi": hi, "n_assemblies": len(per_assembly),
-            "start_intersects": float(values.get("start_intersects", np.nan))}
+            "start_intersects": float(values.get("start_intersects", np.nan)),
+            "start_intersects_approach": float(values.get("start_intersects_approach", np.nan)),
+            "approach_reach": float(values.get("approach_reach_q50", np.nan))}
 
 
 def fit_table(train: dict[str, pd.DataFrame], test: dict[str, pd.DataFrame], **kw) -> pd.DataFrame:
@@ -65,14 +73,13 @@ def percent_cell(value: float, lo: float | None = None, hi: float | None = None)
 
 
 def fit_markdown(table: pd.DataFrame, level: float = 0.95) -> str:
-    """Train beside test per variant: PA with its interval, SR, SCD x 1e3, and where the start
-    gaps were measured the share of starts inside placed parts."""
-    starts = "start_intersects" in table and table.start_intersects.notna().any()
+    """Train beside test per variant: PA with its interval, SR, SCD x 1e3, and each of the start and
+    approach measures (``summarise``) that was measured."""
+    measured = [(key, name) for key, name in FIT_START_COLUMNS if key in table and table[key].notna().any()]
     header = (f"| Model | train PA (%) [{level:.0%} CI] | test PA (%) [{level:.0%} CI] | train SR (%) | test SR (%) | "
               "train SCD (1e-3) | test SCD (1e-3) |")
-    if starts:
-        header += " train starts inside placed parts (%) | test starts inside placed parts (%) |"
-    lines = [header, "|---" * (9 if starts else 7) + "|"]
+    header += "".join(f" train {name} | test {name} |" for _, name in measured)
+    lines = [header, "|---" * (7 + 2 * len(measured)) + "|"]
     for variant, rows in table.groupby("variant", sort=False):
         by = {r.split: r for r in rows.itertuples()}
         tr, te = by.get("train"), by.get("test")
@@ -82,12 +89,11 @@ def fit_markdown(table: pd.DataFrame, level: float = 0.95) -> str:
                 return "not run"
             if key == "pa":
                 return percent_cell(r.pa, r.pa_lo, r.pa_hi)
-            return percent_cell(getattr(r, key)) if key in ("sr", "start_intersects") else f"{1e3 * r.scd:.2f}"
+            return f"{1e3 * r.scd:.2f}" if key == "scd" else percent_cell(getattr(r, key))
 
         line = (f"| {variant} | {cell(tr, 'pa')} | {cell(te, 'pa')} | {cell(tr, 'sr')} | {cell(te, 'sr')} | "
                 f"{cell(tr, 'scd')} | {cell(te, 'scd')} |")
-        if starts:
-            line += f" {cell(tr, 'start_intersects')} | {cell(te, 'start_intersects')} |"
+        line += "".join(f" {cell(tr, key)} | {cell(te, key)} |" for key, _ in measured)
         lines.append(line)
     return "\n".join(lines) + "\n"
 

@@ -61,7 +61,11 @@ def run_fit_table(args) -> None:
         f"a seeded subset when metrics.train_split_assemblies is set) and the {n_test} of the test split (what "
         f"it generalises to); PA with a {kw['level']:.0%} percentile-bootstrap interval over assemblies. Starts "
         f"inside placed parts: the share of steps whose predicted first pose intersects a part placed before it "
-        f"(table rollout_starts), a rollout's first obstacle.\n\n"
+        f"(table rollout_starts), a rollout's first obstacle. Predicted approach from the true pose inside: the "
+        f"same share for the predicted motion (final to first pose) started from the true final pose among the true "
+        f"assembly, so that only the approach can intersect. Approach reach: the median share of the true approach "
+        f"(first to last position) that the predicted one covers along the true direction, over the parts that truly "
+        f"move.\n\n"
         + fit_markdown(table, kw["level"]))
     log.info("fit vs generalisation: %d variants -> %s", table.variant.nunique(), args.out_md)
 
