@@ -6,7 +6,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from assemblybench.report.generalisation import fit_markdown, fit_table, scaling_figure, scaling_table, summarise
+from assemblybench.report.generalisation import (
+    fit_markdown,
+    fit_table,
+    scaling_figure,
+    scaling_table,
+    split_markdown,
+    split_table,
+    summarise,
+)
 
 
 def metrics(variant, pa_per_assembly, sr=0.0, scd=0.02, setting="gt_order"):
@@ -51,6 +59,17 @@ def test_fit_table_puts_train_beside_test():
     assert lines[0].endswith("| test starts inside placed parts (%) | train approach reach 50% (% of true) | "
                              "test approach reach 50% (% of true) |")
     assert lines[1] == "|---" * 11 + "|" and lines[2].endswith("| 50.0 | - | 74.0 | 73.0 |")
+
+
+def test_split_table_has_one_row_per_variant():
+    measured = pd.concat([metrics("m", [1.0, 0.5]), metrics("m", [1.0]).iloc[:1].assign(metric="start_intersects", value=0.3)])
+    table = split_table({"m": measured, "b": metrics("b", [0.0, 0.2])}, n_resamples=50)
+    assert table.variant.tolist() == ["m", "b"] and table.pa.tolist() == pytest.approx([0.75, 0.1])
+    lines = split_markdown(table).splitlines()
+    assert lines[0] == "| Model | PA (%) [95% CI] | SR (%) | SCD (1e-3) | starts inside placed parts (%) |"
+    assert lines[1] == "|---" * 5 + "|"
+    assert lines[2].startswith("| m | 75.0 [") and lines[2].endswith("| 0.0 | 20.00 | 30.0 |")
+    assert lines[3].endswith("| 20.00 | - |")  # not measured for b
 
 
 def test_scaling_table_and_figure(tmp_path):

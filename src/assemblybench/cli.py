@@ -30,6 +30,7 @@ COMMANDS = {
     "evaluate": "evaluate", "evaluate-gt-sim": "evaluate", "evaluate-text-effect": "evaluate",
     "classical": "classical",
     "report": "report", "viewer": "viewer", "fit-table": "generalisation", "scaling-table": "generalisation",
+    "validation-table": "generalisation",
     "seeds-table": "seeds",
     "readme-results": "readme",
     "bench-dataset": "bench", "bench-render": "bench", "bench-rollouts": "bench", "bench-training": "bench",

@@ -5,6 +5,8 @@
   PA over assemblies: how much of what a model fits carries over.
 * ``scaling_table``: the same metrics for models trained on nested subsets of one
   training split (``train.n_train``), evaluated on the fixed test split.
+* ``split_table``: the same metrics of each variant on one split (the validation
+  split, where the default's choices are made).
 
 Both read the aggregate rows (no assembly, part, step, k or category) for the
 point values and the per-assembly ``pa`` rows for the intervals.
@@ -72,10 +74,23 @@ def percent_cell(value: float, lo: float | None = None, hi: float | None = None)
     return cell + (f" [{100 * lo:.1f}, {100 * hi:.1f}]" if lo is not None and np.isfinite(lo) else "")
 
 
+def _cell(r, key: str) -> str:
+    """One cell of a summarise row: PA with its interval, SCD x 1e3, any other share in %."""
+    if r is None:
+        return "not run"
+    if key == "pa":
+        return percent_cell(r.pa, r.pa_lo, r.pa_hi)
+    return f"{1e3 * r.scd:.2f}" if key == "scd" else percent_cell(getattr(r, key))
+
+
+def _measured(table: pd.DataFrame) -> list[tuple[str, str]]:
+    return [(key, name) for key, name in FIT_START_COLUMNS if key in table and table[key].notna().any()]
+
+
 def fit_markdown(table: pd.DataFrame, level: float = 0.95) -> str:
     """Train beside test per variant: PA with its interval, SR, SCD x 1e3, and each of the start and
     approach measures (``summarise``) that was measured."""
-    measured = [(key, name) for key, name in FIT_START_COLUMNS if key in table and table[key].notna().any()]
+    measured = _measured(table)
     header = (f"| Model | train PA (%) [{level:.0%} CI] | test PA (%) [{level:.0%} CI] | train SR (%) | test SR (%) | "
               "train SCD (1e-3) | test SCD (1e-3) |")
     header += "".join(f" train {name} | test {name} |" for _, name in measured)
@@ -83,18 +98,25 @@ def fit_markdown(table: pd.DataFrame, level: float = 0.95) -> str:
     for variant, rows in table.groupby("variant", sort=False):
         by = {r.split: r for r in rows.itertuples()}
         tr, te = by.get("train"), by.get("test")
+        keys = ["pa", "sr", "scd", *(key for key, _ in measured)]
+        lines.append(f"| {variant} |" + "".join(f" {_cell(tr, k)} | {_cell(te, k)} |" for k in keys))
+    return "\n".join(lines) + "\n"
 
-        def cell(r, key):
-            if r is None:
-                return "not run"
-            if key == "pa":
-                return percent_cell(r.pa, r.pa_lo, r.pa_hi)
-            return f"{1e3 * r.scd:.2f}" if key == "scd" else percent_cell(getattr(r, key))
 
-        line = (f"| {variant} | {cell(tr, 'pa')} | {cell(te, 'pa')} | {cell(tr, 'sr')} | {cell(te, 'sr')} | "
-                f"{cell(tr, 'scd')} | {cell(te, 'scd')} |")
-        line += "".join(f" {cell(tr, key)} | {cell(te, key)} |" for key, _ in measured)
-        lines.append(line)
+def split_table(tables: dict[str, pd.DataFrame], **kw) -> pd.DataFrame:
+    """One row per variant: the GT-order metrics (``summarise``) of its METRICS table on one split."""
+    return pd.DataFrame([{"variant": variant, **summarise(metrics, **kw)} for variant, metrics in tables.items()])
+
+
+def split_markdown(table: pd.DataFrame, level: float = 0.95) -> str:
+    """One split per variant: PA with its interval, SR, SCD x 1e3 and the start and approach measures
+    that were measured."""
+    measured = _measured(table)
+    header = f"| Model | PA (%) [{level:.0%} CI] | SR (%) | SCD (1e-3) |" + "".join(f" {name} |" for _, name in measured)
+    lines = [header, "|---" * (4 + len(measured)) + "|"]
+    keys = ["pa", "sr", "scd", *(key for key, _ in measured)]
+    for r in table.itertuples():
+        lines.append(f"| {r.variant} |" + "".join(f" {_cell(r, k)} |" for k in keys))
     return "\n".join(lines) + "\n"
 
 

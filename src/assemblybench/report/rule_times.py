@@ -13,7 +13,8 @@ from pathlib import Path
 import pandas as pd
 
 # relative paths (posix) of benchmark files that belong to other targets than the default one
-OTHER_TARGETS = ("bench_", "scaling_", "seeds_", "report/readme", "report/scaling_table", "report/seeds_table")
+OTHER_TARGETS = ("bench_", "scaling_", "seeds_", "predict_val_split", "evaluate_val_split", "report/readme",
+                 "report/scaling_table", "report/seeds_table", "report/validation_table")
 COLUMNS = ["rule", "jobs", "total (s)", "longest job (s)", "CPU (s)", "peak memory (MB)"]
 
 

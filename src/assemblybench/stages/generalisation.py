@@ -1,5 +1,6 @@
-"""`assemblybench fit-table` and `assemblybench scaling-table`: fit versus generalisation,
-and the data-scaling curve, from METRICS tables (``report.generalisation``)."""
+"""`assemblybench fit-table`, `assemblybench scaling-table` and `assemblybench validation-table`:
+fit versus generalisation, the data-scaling curve and the validation split's metrics, from
+METRICS tables (``report.generalisation``)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,15 @@ import pandas as pd
 from ..config import load_config
 from ..io import schema
 from ..logs import log_to
-from ..report.generalisation import fit_markdown, fit_table, scaling_figure, scaling_table, summarise
+from ..report.generalisation import (
+    fit_markdown,
+    fit_table,
+    scaling_figure,
+    scaling_table,
+    split_markdown,
+    split_table,
+    summarise,
+)
 
 log = logging.getLogger(__name__)
 
@@ -83,6 +92,22 @@ def run_scaling_table(args) -> None:
     log.info("data scaling: %d runs -> %s, %s.png", len(table), args.out_csv, args.figure)
 
 
+def run_validation_table(args) -> None:
+    log_to(args.log)
+    kw = _stats_kw(load_config(args.config))
+    tables = {v: _metrics(p) for v, p in _pairs(args.metrics, "metrics")}
+    table = split_table(tables, **kw)
+    Path(args.out_csv).parent.mkdir(parents=True, exist_ok=True)
+    table.to_csv(args.out_csv, index=False)
+    n = max(m.assembly_id.nunique() for m in tables.values())
+    Path(args.out_md).write_text(
+        f"Static metrics, GT-order setting, on the {n} assemblies of the validation split, where the default's "
+        f"choices are made (the test split is not used to choose); PA with a {kw['level']:.0%} percentile-bootstrap "
+        f"interval over assemblies. The start and approach columns as in the fit table.\n\n"
+        + split_markdown(table, kw["level"]))
+    log.info("validation split: %d variants -> %s", len(table), args.out_md)
+
+
 def register(subparsers) -> None:
     f = subparsers.add_parser("fit-table", help="train vs test static metrics of each variant (GT order)")
     f.add_argument("--train", nargs="+", required=True, help="VARIANT=METRICS on the training split")
@@ -101,3 +126,11 @@ def register(subparsers) -> None:
     s.add_argument("--config", required=True, help="config YAML file, or its sections as JSON")
     s.add_argument("--log", default=None)
     s.set_defaults(func=run_scaling_table)
+
+    v = subparsers.add_parser("validation-table", help="static metrics of each variant on the validation split (GT order)")
+    v.add_argument("--metrics", nargs="+", required=True, help="VARIANT=METRICS on the validation split")
+    v.add_argument("--out-md", required=True)
+    v.add_argument("--out-csv", required=True)
+    v.add_argument("--config", required=True, help="config YAML file, or its sections as JSON")
+    v.add_argument("--log", default=None)
+    v.set_defaults(func=run_validation_table)
