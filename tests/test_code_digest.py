@@ -139,6 +139,19 @@ def test_editing_any_module_of_a_real_stage_changes_its_digest(package, command)
     assert stage_digest(command, package) == before
 
 
+def test_another_subcommand_in_the_cli_table_leaves_a_stage_digest(package):
+    cli = package / "cli.py"
+    before, train = stage_digest("predict", package), stage_digest("train", package)
+    text = cli.read_text()
+    cli.write_text(text.replace('"predict": "predict",', '"predict": "predict", "predict-more": "predict",'))
+    assert '"predict-more"' in cli.read_text()
+    assert stage_digest("predict", package) == before and stage_digest("train", package) == train
+    cli.write_text(text.replace('"predict": "predict",', '"predict": "train",'))  # its own entry counts
+    assert stage_digest("predict", package) != before
+    cli.write_text(text + "\n# edited\n")  # and so does the rest of the CLI
+    assert stage_digest("predict", package) != before and stage_digest("train", package) != train
+
+
 def test_editing_a_module_a_real_stage_does_not_import_leaves_its_digest(package):
     outside = package / "report" / "figures.py"
     assert outside not in stage_files("predict", package)

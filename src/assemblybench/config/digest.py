@@ -25,8 +25,9 @@ PACKAGE_DIR = Path(__file__).resolve().parents[1]
 
 
 def stage_digest(command: str, root: Path = PACKAGE_DIR) -> str:
-    """16 hex digits over the sources `assemblybench <command>` can run."""
-    return files_digest(stage_files(command, root), root)
+    """16 hex digits over the sources `assemblybench <command>` can run; the CLI's table of
+    subcommands counts only with `command`'s own entry (``_cli_source``)."""
+    return files_digest(stage_files(command, root), root, command)
 
 
 def stage_files(command: str, root: Path = PACKAGE_DIR) -> list[Path]:
@@ -45,15 +46,30 @@ def stage_files(command: str, root: Path = PACKAGE_DIR) -> list[Path]:
     return sorted((module_file(m, root) for m in modules), key=lambda f: _relative(f, root))
 
 
-def files_digest(files: list[Path], root: Path = PACKAGE_DIR) -> str:
-    """sha256 of each file's name ("assemblybench/...") and bytes, in name order.
+def files_digest(files: list[Path], root: Path = PACKAGE_DIR, command: str | None = None) -> str:
+    """sha256 of each file's name ("assemblybench/...") and bytes, in name order; with `command`,
+    the CLI's bytes as ``_cli_source`` cuts them.
 
     Names, not paths: a checkout elsewhere gives the same digest."""
     digest = hashlib.sha256()
     for f in sorted(files, key=lambda f: _relative(f, root)):
-        digest.update(_relative(f, root).encode() + b"\0")
-        digest.update(f.read_bytes())
+        name = _relative(f, root)
+        digest.update(name.encode() + b"\0")
+        digest.update(_cli_source(f, command) if command and name == f"{root.name}/cli.py" else f.read_bytes())
     return digest.hexdigest()[:16]
+
+
+def _cli_source(cli: Path, command: str) -> bytes:
+    """The CLI's source with its ``COMMANDS`` table cut to `command`'s entry: adding, renaming or
+    moving another subcommand then re-runs no rule."""
+    source = cli.read_text()
+    table = next((n for n in ast.parse(source).body if isinstance(n, ast.Assign)
+                  and any(isinstance(t, ast.Name) and t.id == "COMMANDS" for t in n.targets)), None)
+    if table is None:
+        return source.encode()
+    own = {k: v for k, v in ast.literal_eval(table.value).items() if k == command}
+    lines = source.splitlines(keepends=True)
+    return "".join([*lines[: table.lineno - 1], f"COMMANDS = {own!r}\n", *lines[table.end_lineno :]]).encode()
 
 
 def import_closure(modules, root: Path = PACKAGE_DIR) -> set[str]:
