@@ -51,6 +51,8 @@ def fake_run(root: Path, *, optional: bool = False) -> Path:
         (results / "tables" / "seeds.md").write_text("Training seeds, gt_order setting.\n\n| Model | seed | PA (%) |\n"
                                                      "|---|---|---|\n| assemblydyno | 1 | 41.2 |\n")
         (results / "figures" / "seeds.png").write_bytes(b"png of seeds")
+        (results / "tables" / "validation.md").write_text("Static metrics on the validation split.\n\n"
+                                                          "| Model | PA (%) [95% CI] |\n|---|---|\n| assemblydyno | 44.0 [40.0, 48.0] |\n")
         (results / "tables" / "targets.md").write_text("| Target | Met |\n|---|---|\n| AssemblyDyno static PA at least 40 % | yes |\n")
         (results / "tables" / "rollout_starts.md").write_text("### Where rollouts fail: intersecting starts\n\n"
                                                               "| Model | Start inside placed parts (%) |\n|---|---|\n"
@@ -133,6 +135,10 @@ def test_optional_tables_and_figures_are_shown_when_the_run_has_them(repo):
     assert new.index("### Part assembly results") < new.index("### Targets of the run")
     assert "| AssemblyDyno static PA at least 40 % | yes |" in targets and "Resolved at 95 %" in targets
     assert "| AssemblyDyno | 68.8 |" in starts and "Ground truth: the dataset's true trajectories" in starts
+    # the validation split's table after the fit table, before the seeds
+    validation = new[new.index("### Validation split"):new.index("### Training seeds")]
+    assert new.index("### Fit vs generalisation") < new.index("### Validation split")
+    assert "| assemblydyno | 44.0 [40.0, 48.0] |" in validation
     seeds = new[new.index("### Training seeds"):new.index("### Data scaling")]
     assert "| assemblydyno | 1 | 41.2 |" in seeds and "![Training seeds](docs/seeds.png)" in seeds
     scaling = new[new.index("### Data scaling"):]

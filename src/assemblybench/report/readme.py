@@ -108,6 +108,9 @@ def results_block(results: Path, links: dict[str, str], name: str | None = None,
     fit = tables / "fit_generalisation.md"
     if fit.exists():
         parts.append(_table(fit, "fit_generalisation", "Fit vs generalisation"))
+    validation = tables / "validation.md"
+    if validation.exists():  # target validation, where the run has it
+        parts.append(_table(validation, "validation", "Validation split"))
     seeds = tables / f"{SEEDS}.md"
     if seeds.exists():
         parts.append(_table(seeds, SEEDS, "Training seeds"))
