@@ -8,7 +8,7 @@
 * ``split_table``: the same metrics of each variant on one split (the validation
   split, where the default's choices are made).
 
-Both read the aggregate rows (no assembly, part, step, k or category) for the
+All read the aggregate rows (no assembly, part, step, k or category) for the
 point values and the per-assembly ``pa`` rows for the intervals.
 """
 
