@@ -131,3 +131,55 @@ def test_qwen3_loader_on_a_tiny_random_checkpoint(tmp_path):
     assert torch.allclose(emb.norm(dim=-1), torch.ones(2), atol=1e-5)
     assert not torch.allclose(emb[0], emb[1])
     assert torch.allclose(enc(["Attach the leg."])[0], enc(["Attach the leg."])[0])
+
+
+class _GridTokens:
+    """A stand-in encoder whose (1, side^2, 2) tokens are each token's row and column."""
+
+    channels = 2
+
+    def __init__(self, side: int):
+        self.side = side
+
+    def __call__(self, images):
+        rows, cols = np.divmod(np.arange(self.side * self.side), self.side)
+        return torch.tensor(np.stack([rows, cols], -1), dtype=torch.float32)[None]
+
+
+def test_pooled_tokens_average_the_grid_cells_by_hand():
+    from assemblybench.features.image_encoder import PooledTokens
+
+    pooled = PooledTokens(_GridTokens(7), grid=4)(np.zeros((1, 8, 8, 3)))
+    assert pooled.shape == (1, 16, 2)
+    # 7 rows into 4 cells: rows 0-1, 1-3, 3-5, 5-6 (adaptive pooling's overlapping windows)
+    centres = [0.5, 2.0, 4.0, 5.5]
+    expected = torch.tensor([[r, c] for r in centres for c in centres])
+    assert torch.allclose(pooled[0], expected)
+
+
+def test_pooling_tokens_equals_pooling_their_linear_projection():
+    from assemblybench.features.image_encoder import PooledTokens
+
+    class Random:
+        channels = 5
+
+        def __call__(self, images):
+            return torch.randn(3, 49, 5, generator=torch.Generator().manual_seed(0))
+
+    proj = torch.nn.Linear(5, 4)
+    pooled_first = proj(PooledTokens(Random(), 3)(None))
+    projected = proj(Random()(None))
+    square = projected.transpose(1, 2).reshape(3, 4, 7, 7)
+    projected_first = torch.nn.functional.adaptive_avg_pool2d(square, 3).flatten(2).transpose(1, 2)
+    assert torch.allclose(pooled_first, projected_first, atol=1e-6)
+
+
+def test_pooled_tokens_refuse_a_grid_that_is_not_square():
+    from assemblybench.features.image_encoder import PooledTokens
+
+    class Flat(_GridTokens):
+        def __call__(self, images):
+            return torch.zeros(1, 10, 2)
+
+    with pytest.raises(ValueError, match="grid: 0"):
+        PooledTokens(Flat(3), grid=2)(None)

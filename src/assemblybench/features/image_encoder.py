@@ -5,6 +5,10 @@
 * ``dino``: a DINOv2/DINOv3 checkpoint in a local folder, loaded with
   ``transformers.AutoModel``; the patch tokens of the last hidden state
   (CLS and register tokens dropped), K = (224 / patch size)^2.
+
+``grid`` > 0 average-pools a square token grid to grid x grid tokens (``PooledTokens``):
+fewer tokens for the models to project and attend to. The models' first layer on the
+tokens is linear, so pooling the tokens equals pooling what that layer makes of them.
 """
 
 from __future__ import annotations
@@ -12,8 +16,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import math
+
 import numpy as np
 import torch
+import torch.nn.functional as F
 
 from .mobilenet import IMAGENET_MEAN, IMAGENET_STD, load_mobilenet_v2
 
@@ -65,19 +72,42 @@ class DinoTokens:
         return hidden[:, -k:].cpu() if hidden.shape[1] >= k + self.n_prefix else hidden[:, self.n_prefix :].cpu()
 
 
+class PooledTokens:
+    """An encoder's (B, K, C) tokens of a square side x side grid, average-pooled to (B, grid^2, C)
+    (``F.adaptive_avg_pool2d``: cells of the grid x grid split may overlap by a token)."""
+
+    def __init__(self, encoder, grid: int):
+        self.encoder, self.grid, self.channels = encoder, grid, encoder.channels
+
+    def __call__(self, images: np.ndarray) -> torch.Tensor:
+        tokens = self.encoder(images)
+        B, K, C = tokens.shape
+        side = math.isqrt(K)
+        if side * side != K:
+            raise ValueError(f"features.image_encoder.grid = {self.grid} pools a square token grid, but the encoder "
+                             f"gives {K} tokens; set grid: 0")
+        if self.grid >= side:
+            return tokens
+        square = tokens.float().transpose(1, 2).reshape(B, C, side, side)
+        return F.adaptive_avg_pool2d(square, self.grid).flatten(2).transpose(1, 2)
+
+
 @dataclass
 class ImageEncoderConfig:
     kind: str = "mobilenet_v2"  # mobilenet_v2 | dino
     path: str | None = None  # weights file (mobilenet_v2) or checkpoint folder (dino)
     size: int = 224  # input side in pixels
     batch_size: int = 32
+    grid: int = 0  # > 0: tokens average-pooled to grid x grid (0: the encoder's own grid)
 
 
 def build_image_encoder(cfg: ImageEncoderConfig, device: str = "cpu"):
     if cfg.kind == "mobilenet_v2":
-        return MobileNetTokens(cfg.path, device)
-    if cfg.kind == "dino":
+        encoder = MobileNetTokens(cfg.path, device)
+    elif cfg.kind == "dino":
         if not cfg.path:
             raise ValueError("features.image_encoder.kind = dino needs features.image_encoder.path (a local checkpoint folder)")
-        return DinoTokens(cfg.path, device)
-    raise ValueError(f"features.image_encoder.kind = {cfg.kind!r}; use mobilenet_v2 or dino")
+        encoder = DinoTokens(cfg.path, device)
+    else:
+        raise ValueError(f"features.image_encoder.kind = {cfg.kind!r}; use mobilenet_v2 or dino")
+    return PooledTokens(encoder, cfg.grid) if cfg.grid > 0 else encoder
