@@ -13,10 +13,9 @@ tokens is linear, so pooling the tokens equals pooling what that layer makes of 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
-
-import math
 
 import numpy as np
 import torch
