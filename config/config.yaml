@@ -176,7 +176,7 @@ planner:                # assembly-by-disassembly planner; lengths relative to t
   axis_merge_deg: 5.0
   revisit_rel: 0.01
   exit_margin_part_rel: 0.1
-  exit_margin_rel: 0.02
+  exit_margin_rel: 0.05          # ASAP's clearance (0.5 of 10 units); 0.02 left 44 % of AssemblyDyno's validation starts inside placed parts over five seeds, 0.05 36 / 40 % over two (README)
   max_depth: 3
   max_expansions_per_path: 400
   max_expansions: 6000
