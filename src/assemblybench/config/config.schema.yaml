@@ -487,7 +487,7 @@ properties:
       axis_merge_deg: {type: number, minimum: 0, default: 5.0, description: "A principal axis this close to a world axis is not a separate action."}
       revisit_rel: {type: number, minimum: 0, default: 0.01, description: "States closer than this (centre translation + radius x angle) to an earlier state are not expanded (no back-and-forth)."}
       exit_margin_part_rel: {type: number, minimum: 0, default: 0.1, description: "After the freeing point the part moves on this fraction of its own length ..."}
-      exit_margin_rel: {type: number, minimum: 0, default: 0.02, description: "... and at least this fraction of L, so the assembly path starts clearly apart."}
+      exit_margin_rel: {type: number, minimum: 0, default: 0.05, description: "... and at least this fraction of L, so the assembly path starts clearly apart."}
       max_depth: {type: integer, minimum: 1, default: 3, description: "Most segments per path; the progressive queue raises a part's depth limit from 1 up to this."}
       max_expansions_per_path: {type: integer, minimum: 1, default: 400, description: "Most segments simulated in one path search (deterministic budget)."}
       max_expansions: {type: integer, minimum: 1, default: 6000, description: "Most segments simulated per assembly (deterministic budget)."}

@@ -30,7 +30,7 @@ class PlannerConfig:
     axis_merge_deg: float = 5.0  # principal axes this close to a world axis are the same action
     revisit_rel: float = 0.01  # states closer than this (translation + radius x angle) are not expanded
     exit_margin_part_rel: float = 0.1  # keep moving this far beyond the freeing point ...
-    exit_margin_rel: float = 0.02  # ... but at least this far (relative to L)
+    exit_margin_rel: float = 0.05  # ... but at least this far (relative to L; ASAP: 0.5 of 10 units)
     # search
     max_depth: int = 3  # segments per path (the prog-queue raises a part's depth up to this)
     max_expansions_per_path: int = 400  # segments simulated per path search
