@@ -75,7 +75,7 @@ sim:
   kf: 0.0
   mu: 0.0
   restitution: 0.0
-  thickness: -0.005    # Newton's margin; the paper's 1e-5 blocks 10 % of true steps that slide face to face (README)
+  thickness: -0.01     # Newton's margin; the paper's 1e-5 blocks 10 % of true steps that slide face to face, -0.005 stopped fast ones short (README)
   gap: 0.02
   friction_override: false
   unit_length: 10.0

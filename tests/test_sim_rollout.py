@@ -117,5 +117,7 @@ def test_project_settings_keep_the_peg_out_of_the_wall_and_let_it_into_its_hole(
     wall.trajectory = insertion_trajectory(wall.trajectory[-1], lift=(-0.2, 0, 0), offset=(0.1, 0, 0.01))
     r_straight, r_off5, r_wall = rollout_batch([straight, off5, wall], config)
     assert final_error(straight, r_straight.executed[-1]) < 1e-4
-    assert final_error(off5, r_off5.executed[-1]) == pytest.approx(0.045, abs=0.003)
+    # resting on the top face, its centre 45 mm above the goal; it may tip about the rim's edge
+    # (7 degrees with a margin of -0.005, 11 with -0.01), which a vertex distance would count
+    assert r_off5.executed[-1, 6] - off5.trajectory[-1, 6] == pytest.approx(0.045, abs=0.003)
     assert not r_wall.blown_up and r_wall.executed[-1, 4] < -0.05 + 0.015 + 1e-3

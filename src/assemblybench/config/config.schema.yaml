@@ -291,7 +291,7 @@ properties:
       kf: {type: number, default: 0.0, description: "Contact friction stiffness (ShapeConfig.kf; paper: 0)."}
       mu: {type: number, minimum: 0, default: 0.0, description: "Friction coefficient (ShapeConfig.mu; paper: 0)."}
       restitution: {type: number, minimum: 0, default: 0.0, description: "Coefficient of restitution (ShapeConfig.restitution)."}
-      thickness: {type: number, default: 1.0e-5, description: "The paper's shape thickness = Newton's ShapeConfig.margin, simulation units. Negative values let touching surfaces overlap by up to 2 x |thickness| before they push apart (config.yaml: -0.005, the planner's contact tolerance)."}
+      thickness: {type: number, default: 1.0e-5, description: "The paper's shape thickness = Newton's ShapeConfig.margin, simulation units. Negative values let touching surfaces overlap by up to 2 x |thickness| before they push apart (config.yaml: -0.01, twice the planner's contact tolerance, so that one substep of vertex motion stays inside it)."}
       gap: {type: number, exclusiveMinimum: 0, default: 0.02, description: "Contact detection distance (ShapeConfig.gap), simulation units."}
       density: {type: number, exclusiveMinimum: 0, default: 1000.0, description: "Density of every part per cubic simulation unit."}
       friction_override: {type: boolean, default: false, description: "Ablation - use Newton's default mu (1.0) and kf (1000) instead of the paper's 0."}
