@@ -127,6 +127,7 @@ features:
     path: null
     batch_size: 64
   mask_steps: 2         # the masked token set hides 1..2 diagrams per assembly
+  pca_channels: 128     # paper: the encoder's tokens as they are (1280 here); their 128 leading principal components on the training split keep 92 % of the variance, train 20 % faster, AssemblyDyno validation PA 50.9 / 49.3 % (seeds 0 / 1) against 48.3 / 53.9 % (README)
 
 model:
   dim: 64
@@ -153,6 +154,7 @@ train:
   sinkhorn_rounds: 3
   n_points: 64
   loss_points: 32
+  bn_assemblies: 160     # precise batch norm before each validation pass over a fixed third of the training split (0: all of it, 9 % of a training's time); validation PA 51.3 / 49.2 % (seeds 0 / 1) against 50.9 / 49.3 % with all (README)
   fused_optimizer: true  # AdamW's fused kernel: on the CPU 1.6 instead of 5.3 ms a step for the default model
   device: auto
   distributed:          # data parallel over GPUs with torchrun (results equal one process's)

@@ -191,3 +191,27 @@ def test_eval_mode_matches_train_mode_after_batch_norm_recalibration(data):
     # same statistics up to the unbiased (n-1) variance batch norm keeps, compounded over 5 layers
     assert (evaluated - reference).abs().mean() < 0.02 * scale
     assert (stale - reference).abs().mean() > 0.2 * scale
+
+
+def test_batch_norm_over_a_subset_takes_the_statistics_of_its_rows_alone(data):
+    """train.bn_assemblies: the statistics of a fixed seeded subset; all rows in order for 0."""
+    from assemblybench.models.checkpoint import build_model, model_spec
+    from assemblybench.training.loop import calibration_rows, recalibrate_batch_norm
+
+    train, _ = data
+    assert calibration_rows(len(train), 0, seed=0) == list(range(len(train)))
+    assert calibration_rows(len(train), len(train) + 3, seed=0) == list(range(len(train)))
+    rows = calibration_rows(len(train), 2, seed=0)
+    assert len(rows) == 2 == len(set(rows)) and rows == calibration_rows(len(train), 2, seed=0)
+    assert calibration_rows(40, 10, seed=0) != calibration_rows(40, 10, seed=1)
+    torch.manual_seed(0)
+    model = build_model(model_spec("order", Variant("tiny"), MODEL, config(), train))
+    recalibrate_batch_norm(model, train, batch_size=2, device="cpu", rows=rows)
+    subset = [m.running_mean.clone() for m in model.points.modules() if isinstance(m, torch.nn.BatchNorm1d)]
+    model.train()
+    recalibrate_batch_norm(model, [train[r] for r in rows], batch_size=2, device="cpu")
+    alone = [m.running_mean for m in model.points.modules() if isinstance(m, torch.nn.BatchNorm1d)]
+    assert all(torch.equal(a, b) for a, b in zip(subset, alone))  # one batch of those two rows, nothing else
+    recalibrate_batch_norm(model, train, batch_size=2, device="cpu")
+    everything = [m.running_mean for m in model.points.modules() if isinstance(m, torch.nn.BatchNorm1d)]
+    assert not torch.equal(everything[0], subset[0])

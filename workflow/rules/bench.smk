@@ -61,7 +61,7 @@ rule bench_training:
     benchmark:
         f"{BENCH}/bench_training.tsv"
     params:
-        config=stage_config("model", "train"),
+        config=stage_config("model", "train", only={"features": ("pca_channels",)}),
         code=stage_digest("bench-training"),
     threads: 2
     shell:

@@ -8,6 +8,7 @@ rule features_encode:
         cameras=f"{RESULTS}/manuals/camera_ranking.parquet",
     output:
         index=f"{RESULTS}/features/index.parquet",
+        projection=f"{RESULTS}/features/token_pca.pt",
     log:
         f"{LOGS}/features_encode.log",
     benchmark:

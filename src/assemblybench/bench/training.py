@@ -287,15 +287,17 @@ if __name__ == "__main__":
 
 def training_table(cfg: dict, steps: int = 4, inference: int = 16, device: str = "cpu"):
     """The bench-training table: training steps of train.batch_size synthetic assemblies of
-    2..model.max_parts parts, shaped like the default features (49 image tokens of 1280, text of
-    384), then inference one assembly at a time, then each part of a step timed alone
-    (``time_parts``) with its share of a full step's time."""
+    2..model.max_parts parts, shaped like the default features (49 image tokens of 1280 channels,
+    or of features.pca_channels where the config projects them; text of 384), then inference one
+    assembly at a time, then each part of a step timed alone (``time_parts``) with its share of a
+    full step's time."""
     import pandas as pd
 
     batch = int((cfg.get("train") or {}).get("batch_size", 16))
     max_parts = int((cfg.get("model") or {}).get("max_parts", 20))
-    r = measure(cfg, batch=batch, max_parts=max_parts, steps=steps, warmup=1, inference=inference, device=device,
-                parts=True)
+    channels = int((cfg.get("features") or {}).get("pca_channels", 0)) or 1280
+    r = measure(cfg, batch=batch, max_parts=max_parts, channels=channels, steps=steps, warmup=1, inference=inference,
+                device=device, parts=True)
     step_ms = 1000 / r["steps_per_s"]
     rows = [
         ("device", r["device"]), ("parameters", r["parameters"]), ("feature width D", r["dim"]),

@@ -12,7 +12,8 @@ One ``<features>/tokens/<assembly_id>.pt`` per assembly holding, in step order:
   the quaternion of the world -> manual-frame turn (``manuals.cameras.manual_frame``),
   the frame the models predict in
 
-plus ``index.parquet`` (``FEATURES_INDEX``). Encoding is resumable: an
+plus ``index.parquet`` (``FEATURES_INDEX``) and ``token_pca.pt``, the projection of the
+tokens that the models read (``token_pca.py``). Encoding is resumable: an
 assembly whose cache file exists with the same encoder settings is skipped.
 A cache file holds plain tensors, lists, dicts, strings and numbers and is read
 with ``torch.load(weights_only=True)``: nothing in it can run code. A file that
@@ -36,6 +37,7 @@ from tqdm import tqdm
 
 from ..io import schema
 from ..manuals.cameras import manual_frame
+from . import token_pca
 from .diagrams import choose_masked_steps, difference_images, load_diagram
 from .image_encoder import ImageEncoderConfig, build_image_encoder
 from .text_encoder import TextEncoderConfig, build_text_encoder
@@ -48,6 +50,7 @@ class FeaturesConfig:
     image_encoder: ImageEncoderConfig = field(default_factory=ImageEncoderConfig)
     text_encoder: TextEncoderConfig = field(default_factory=TextEncoderConfig)
     mask_steps: int = 2  # most diagrams hidden per assembly in the masked token set
+    pca_channels: int = 0  # > 0: the models read the tokens' leading principal components (token_pca.py)
     seed: int = 0  # the workflow's seed (chooses the masked steps)
 
     @classmethod
@@ -58,7 +61,8 @@ class FeaturesConfig:
         return build(cls, {**d, "seed": int(d.get("seed", seed))}, "features")
 
     def signature(self) -> dict:
-        """What a cache file depends on; a mismatch means re-encoding."""
+        """What a cache file depends on; a mismatch means re-encoding (the projection is fit
+        after encoding and changes no cache file)."""
         return {"image": asdict(self.image_encoder), "text": asdict(self.text_encoder), "mask_steps": self.mask_steps, "seed": self.seed}
 
 
@@ -163,9 +167,11 @@ def manual_cameras(manuals_dir: Path, assembly_ids: list[str]) -> pd.DataFrame:
 
 
 def build_feature_cache(assembly_ids: list[str], manuals_dir: str | Path, out_dir: str | Path, cfg: FeaturesConfig,
-                        device: str = "cpu", up_axis: str = "z") -> pd.DataFrame:
-    """Encode every assembly's manual steps (resumable) and write ``index.parquet``;
-    `up_axis` is the manuals' (``manuals.up_axis``), about which the manual frame turns."""
+                        device: str = "cpu", up_axis: str = "z", train_ids: list[str] | None = None) -> pd.DataFrame:
+    """Encode every assembly's manual steps (resumable), write ``index.parquet`` and the token
+    projection ``token_pca.pt`` (fit on the shown diagrams of `train_ids`, with
+    ``cfg.pca_channels`` > 0); `up_axis` is the manuals' (``manuals.up_axis``), about which the
+    manual frame turns."""
     manuals_dir, out_dir = Path(manuals_dir), Path(out_dir)
     steps_all = schema.read_table(manuals_dir / "steps.parquet", schema.STEPS)
     missing = sorted(set(assembly_ids) - set(steps_all.assembly_id))
@@ -173,6 +179,11 @@ def build_feature_cache(assembly_ids: list[str], manuals_dir: str | Path, out_di
         raise ValueError(f"{manuals_dir / 'steps.parquet'}: no steps for assemblies {missing[:5]}...; rebuild the manuals stage")
     cameras = manual_cameras(manuals_dir, assembly_ids)
     image_encoder = text_encoder = None
+    fit_on = set(train_ids or []) if cfg.pca_channels > 0 else set()
+    if cfg.pca_channels > 0 and not fit_on & set(assembly_ids):
+        raise ValueError(f"features.pca_channels = {cfg.pca_channels} needs training assemblies to fit the token "
+                         "projection on, and none of the assemblies is in the training split; check the dataset's splits")
+    moments = token_pca.TokenMoments()
     rows = []
     for aid in tqdm(assembly_ids, desc="features", unit="assembly"):
         steps = steps_all[steps_all.assembly_id == aid].sort_values("step")
@@ -196,6 +207,8 @@ def build_feature_cache(assembly_ids: list[str], manuals_dir: str | Path, out_di
             tmp = path.with_suffix(".pt.tmp")
             torch.save(cached, tmp)
             tmp.replace(path)
+        if aid in fit_on:
+            moments.add(cached["image"], cached["visible"])
         n_missing_img = int((~cached["visible"]).sum())
         if n_missing_img:
             log.warning("%s: %d step(s) have no diagram; encoded as hidden steps", aid, n_missing_img)
@@ -213,6 +226,15 @@ def build_feature_cache(assembly_ids: list[str], manuals_dir: str | Path, out_di
                 "missing_texts": int((~cached["has_text"]).sum()),
             }
         )
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if cfg.pca_channels > 0:
+        pca = moments.fit(cfg.pca_channels)
+        log.info("token projection: %d of %d channels keep %.1f %% of the variance of %d training tokens",
+                 pca["channels"], pca["basis"].shape[0], 100 * float(pca["explained"].sum()) / pca["total_variance"],
+                 pca["n_tokens"])
+    else:
+        pca = token_pca.identity()
+    token_pca.save(pca, out_dir)
     index = pd.DataFrame(rows)
     schema.write_table(index, out_dir / "index.parquet", schema.FEATURES_INDEX)
     return index

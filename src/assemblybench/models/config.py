@@ -70,6 +70,7 @@ class TrainConfig:
     steps: int = 0  # > 0: optimiser steps of a trajectory model (sets its epochs); 0: epochs
     n_train: int = 0  # > 0: the first n of a seeded shuffle of the training split
     select: str = "val"  # keep the epoch of lowest validation loss ("val") or the last ("last")
+    bn_assemblies: int = 0  # > 0: precise batch norm over a fixed seeded subset of this many training assemblies
     precision: str = "fp32"  # fp32 | bf16 (forward under bfloat16 autocast)
     fused_optimizer: bool = False  # AdamW's fused kernel
     compile: bool = False  # torch.compile the model

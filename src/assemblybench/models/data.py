@@ -30,7 +30,8 @@ import pandas as pd
 import torch
 from tqdm import tqdm
 
-from ..features.cache import load_cached
+from ..features import token_pca
+from ..features.cache import cache_path, load_cached
 from ..geometry.transforms import apply_pose, quat_multiply, quat_normalize, quat_to_matrix
 from ..io.dataset import AssemblyRecord, Dataset
 
@@ -130,14 +131,19 @@ def load_samples(dataset: Dataset, features_dir, split: str, n_points: int, seed
 
     samples = []
     family = dataset.assemblies.set_index("assembly_id")["family"]
+    projection = token_pca.load(features_dir)
     for a in tqdm(subset_ids(dataset.ids(split), max_assemblies, seed), desc=f"load {split}", unit="assembly", leave=False):
         record = dataset.load(a)
         if max_parts is not None and record.n_parts > max_parts:
             log.warning("%s", oversized(a, record.n_parts, max_parts))
             continue
         fam = family.get(a)
-        samples.append(make_sample(record, load_cached(features_dir, a), n_points, seed, masked,
-                                   "" if pd.isna(fam) else str(fam)))
+        features = load_cached(features_dir, a)
+        if projection is not None:  # the tokens' leading principal components (features.pca_channels)
+            key, shown = ("image_masked", "visible_masked") if masked else ("image", "visible")
+            features = {**features, key: token_pca.project(projection, features[key], features[shown],
+                                                           cache_path(features_dir, a))}
+        samples.append(make_sample(record, features, n_points, seed, masked, "" if pd.isna(fam) else str(fam)))
     return samples
 
 

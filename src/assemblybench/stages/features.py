@@ -18,8 +18,9 @@ def run_features(args) -> None:
     config = read_config(args.config)
     cfg = FeaturesConfig.from_dict(config.get("features"), seed=int(config.get("seed", 0)))
     device = resolve_device(str(config.get("train", {}).get("device", "auto")))
-    ids = Dataset(args.dataset).ids()
-    index = build_feature_cache(ids, args.manuals, args.out, cfg, device=str(device), up_axis=args.up_axis)
+    dataset = Dataset(args.dataset)
+    index = build_feature_cache(dataset.ids(), args.manuals, args.out, cfg, device=str(device), up_axis=args.up_axis,
+                                train_ids=dataset.ids("train"))
     log.info("features: %d assemblies, K = %s tokens of %s, text %s-d -> %s", len(index),
              index.n_tokens.iloc[0] if len(index) else "-", index.image_dim.iloc[0] if len(index) else "-",
              index.text_dim.iloc[0] if len(index) else "-", args.out)

@@ -183,13 +183,23 @@ def _sum_over_ranks(values: dict[str, float], ctx: Context, device) -> dict[str,
     return dict(zip(names, total.tolist()))
 
 
+def calibration_rows(n_train: int, n_assemblies: int, seed: int) -> list[int]:
+    """The training rows whose batches set the batch-norm statistics: all of them in order, or
+    (0 < `n_assemblies` < `n_train`) the first `n_assemblies` of a seeded shuffle, the same every
+    epoch, so that the families are mixed as in the training batches."""
+    if n_assemblies <= 0 or n_assemblies >= n_train:
+        return list(range(n_train))
+    order = torch.randperm(n_train, generator=torch.Generator().manual_seed(seed * 100_003 + 99_991))
+    return order[:n_assemblies].tolist()
+
+
 @torch.no_grad()
 def recalibrate_batch_norm(model: torch.nn.Module, samples: list[Sample] | PaddedSplit, batch_size: int, device,
-                           ctx: Context = SINGLE) -> None:
-    """Set PointNet's batch-norm statistics to their exact average over `samples`
-    under the current weights ("precise BN"). The running averages kept during
-    training lag behind weights that change every step, and with few batches per
-    epoch they make eval-mode outputs far from train-mode ones.
+                           ctx: Context = SINGLE, rows: list[int] | None = None) -> None:
+    """Set PointNet's batch-norm statistics to their exact average over the batches of `samples`
+    (of its `rows`, in that order, when given) under the current weights ("precise BN"). The
+    running averages kept during training lag behind weights that change every step, and with
+    few batches per epoch they make eval-mode outputs far from train-mode ones.
 
     Data-parallel, rank r averages the batches r, r + W, ... and the ranks'
     averages are combined weighted by their batch counts, so every rank ends
@@ -202,9 +212,10 @@ def recalibrate_batch_norm(model: torch.nn.Module, samples: list[Sample] | Padde
     distributed.set_batch_norm_sync(model, False)  # each batch's own statistics
     model.points.train()
     split = padded(samples, device)
-    starts = list(range(0, len(split), batch_size))
+    rows = list(range(len(split))) if rows is None else rows
+    starts = list(range(0, len(rows), batch_size))
     for b in distributed.shard(len(starts), ctx):
-        batch = split.batch(range(starts[b], min(starts[b] + batch_size, len(split))))
+        batch = split.batch(rows[starts[b] : starts[b] + batch_size])
         model.points(batch["points"], batch["mask"])
     if ctx.active:
         for m in norms:
@@ -332,6 +343,7 @@ def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainCon
     bar = tqdm(range(start, epochs), desc=f"{variant.name} {kind}", unit="epoch", initial=start, total=epochs,
                disable=not ctx.is_main)
     steps_per_epoch = math.ceil(len(train) / train_cfg.batch_size)
+    calibration_rows_of_run = calibration_rows(len(train), train_cfg.bn_assemblies, train_cfg.seed)
     for epoch in bar:
         model.train()
         order = torch.randperm(len(train), generator=torch.Generator().manual_seed(train_cfg.seed * 100_003 + epoch))
@@ -362,7 +374,7 @@ def fit(kind: str, variant: Variant, model_cfg: ModelConfig, train_cfg: TrainCon
                 _atomic_save({"spec": spec, "model_state": model.state_dict(), "optimizer_state": optimiser.state_dict(),
                               "epoch": epoch, "curve": rows, "rng": torch.get_rng_state(), "best": best}, last_path)
             continue
-        recalibrate_batch_norm(model, train_split, train_cfg.batch_size, device, ctx)
+        recalibrate_batch_norm(model, train_split, train_cfg.batch_size, device, ctx, calibration_rows_of_run)
         if val:
             val_losses = _mean_losses(model, step, val_split, train_cfg.batch_size, device, ctx)
             losses.update({f"val_{k}": v for k, v in val_losses.items()})
