@@ -35,7 +35,7 @@ class AssemblyRecord:
     names: list[str | None]
     group_ids: np.ndarray  # (N,) identical/similar parts share a group
     categories: list[str]
-    meshes: list[trimesh.Trimesh]  # canonical frame
+    meshes: list[trimesh.Trimesh]  # canonical frame; empty when loaded with meshes=False
     points: np.ndarray  # (N, P, 3) canonical frame, metres
     trajectories: np.ndarray  # (N, T, 7) poses, world frame, metres
 
@@ -85,16 +85,30 @@ class Dataset:
             frame = frame[frame.split == split]
         return sorted(frame.assembly_id)
 
-    def load(self, assembly_id: str) -> AssemblyRecord:
+    @cached_property
+    def _positions(self) -> dict[str, dict]:
+        return {}
+
+    def _rows(self, table: str, assembly_id: str) -> pd.DataFrame:
+        """The rows of `table` of one assembly, in the table's order (the positions of every
+        assembly are found in one pass over the table, not in one pass per assembly)."""
+        frame = getattr(self, table)
+        if table not in self._positions:
+            self._positions[table] = frame.groupby("assembly_id", sort=False).indices
+        return frame.iloc[self._positions[table].get(assembly_id, [])]
+
+    def load(self, assembly_id: str, meshes: bool = True) -> AssemblyRecord:
+        """One assembly; ``meshes=False`` leaves its meshes unread (the models need points and
+        poses only, and reading the meshes took half of loading a training split)."""
         row = self.assemblies.set_index("assembly_id").loc[assembly_id]
-        steps = self.steps[self.steps.assembly_id == assembly_id].sort_values("step")
+        steps = self._rows("steps", assembly_id).sort_values("step")
         order = list(steps.part_id)
-        parts = self.parts[self.parts.assembly_id == assembly_id].set_index("part_id").loc[order]
-        pts = self.points[self.points.assembly_id == assembly_id].set_index("part_id").loc[order]
-        traj = self.trajectories[self.trajectories.assembly_id == assembly_id].sort_values(["step", "k"])
+        parts = self._rows("parts", assembly_id).set_index("part_id").loc[order]
+        pts = self._rows("points", assembly_id).set_index("part_id").loc[order]
+        traj = self._rows("trajectories", assembly_id).sort_values(["step", "k"])
         n, T = len(order), int(traj.k.max()) + 1
         poses = traj[schema.POSE_COLUMNS].to_numpy().reshape(n, T, 7)
-        meshes = [trimesh.load(self.root / p, force="mesh", process=False) for p in parts.mesh_path]
+        loaded = [trimesh.load(self.root / p, force="mesh", process=False) for p in parts.mesh_path] if meshes else []
         return AssemblyRecord(
             assembly_id=assembly_id,
             split=str(row.split),
@@ -104,7 +118,7 @@ class Dataset:
             names=[None if pd.isna(k) else k for k in parts.name],
             group_ids=parts.group_id.to_numpy(),
             categories=list(steps.category),
-            meshes=meshes,
+            meshes=loaded,
             points=np.stack([np.stack(p) for p in pts.points]).astype(np.float64),
             trajectories=poses,
         )

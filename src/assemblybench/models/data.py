@@ -133,7 +133,7 @@ def load_samples(dataset: Dataset, features_dir, split: str, n_points: int, seed
     family = dataset.assemblies.set_index("assembly_id")["family"]
     projection = token_pca.load(features_dir)
     for a in tqdm(subset_ids(dataset.ids(split), max_assemblies, seed), desc=f"load {split}", unit="assembly", leave=False):
-        record = dataset.load(a)
+        record = dataset.load(a, meshes=False)
         if max_parts is not None and record.n_parts > max_parts:
             log.warning("%s", oversized(a, record.n_parts, max_parts))
             continue
