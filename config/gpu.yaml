@@ -117,6 +117,7 @@ features:
     path: null
     batch_size: 128
   mask_steps: 2
+  pca_channels: 0       # the tokens as the encoder gives them, as in the paper (config.yaml: their 128 principal components)
 
 model:
   dim: 768              # Manual-PA's width
@@ -129,6 +130,7 @@ model:
   max_parts: 20
 
 train:
+  bn_assemblies: 0      # precise batch norm over the whole training split (config.yaml: a fixed 160)
   # speed settings, written out at their defaults (measured on an H200, paper-scale model, batch 64,
   # docs/gpu_run.md): fp32 5.91 steps/s; bf16 autocast + fused AdamW 3.08 (host-bound); compile failed
   precision: fp32       # GPU: bf16 measured slower here
