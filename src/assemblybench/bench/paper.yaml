@@ -109,6 +109,7 @@ features:
     path: null
     batch_size: 128
   mask_steps: 2
+  pca_channels: 0       # the tokens as the encoder gives them, as in the paper (config.yaml: their 128 principal components)
 
 model:
   dim: 768              # Manual-PA's width
@@ -121,6 +122,7 @@ model:
   max_parts: 20
 
 train:
+  bn_assemblies: 0      # precise batch norm over the whole training split (config.yaml: a fixed 160)
   epochs: 1000
   order_epochs: 1000
   batch_size: 64
