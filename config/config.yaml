@@ -86,8 +86,8 @@ sim:
   batch_size: 16
   split: test
   max_assemblies: 8     # simulate a seeded 8 of the 60 test assemblies (every variant x setting on all 60 does not fit 2 cores); static metrics use all 60
-  chunk_assemblies: 1   # one per chunk: the two workers stay busy on the simulated test assemblies
-  workers: 2
+  chunk_assemblies: 1   # one per chunk
+  workers: 1            # one process per simulation job: two jobs (or one and a training) share the 2 cores; the rollouts do not depend on it
 
 sim_experiments:      # friction ablation and physics post-processing (appendix)
   friction_thickness: 1.0e-5   # the friction replays use the paper's margin: under a negative one friction has nothing to act on
