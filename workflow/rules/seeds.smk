@@ -64,6 +64,7 @@ rule seeds_train:
         dataset=DATASET,
         out=lambda wildcards, output: os.path.dirname(output.model),
     threads: 1
+    priority: 1  # as train_variant: trainings before the short jobs
     resources:
         gpus=TRAIN_GPUS,
         gres=f"gpu:{TRAIN_GPUS}",

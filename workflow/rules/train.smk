@@ -38,6 +38,7 @@ rule train_order:
         dataset=DATASET,
         out=lambda wildcards, output: os.path.dirname(output.model),
     threads: 1
+    priority: 1  # trainings before the short jobs: those then fill the cores beside the last ones
     resources:
         gpus=TRAIN_GPUS,
         gres=f"gpu:{TRAIN_GPUS}",
@@ -66,6 +67,7 @@ rule train_variant:
         dataset=DATASET,
         out=lambda wildcards, output: os.path.dirname(output.model),
     threads: 1
+    priority: 1  # trainings before the short jobs: those then fill the cores beside the last ones
     resources:
         gpus=TRAIN_GPUS,
         gres=f"gpu:{TRAIN_GPUS}",
