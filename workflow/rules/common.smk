@@ -89,6 +89,7 @@ def is_simulated(variant, setting):
 
 # the sim keys that choose the simulated assemblies (sim.config.simulated_ids)
 SIM_SUBSET_KEYS = ("split", "max_assemblies")
+SIM_RUN_ONLY_KEYS = ("workers",)  # sim.config.RUN_ONLY_KEYS: how a job runs, not what it computes
 
 
 def stage_config(*sections, only=None, sim_subset=False, sim=None):
@@ -106,6 +107,8 @@ def stage_config(*sections, only=None, sim_subset=False, sim=None):
     out = {"seed": config["seed"], **{s: sections_of.get(s, {}) for s in sections}}
     for section, keys in only.items():
         out[section] = {k: v for k, v in sections_of.get(section, {}).items() if k in keys}
+    if "sim" in out:  # the process count: a rule gives it as --workers {threads}, so changing it reruns nothing
+        out["sim"] = {k: v for k, v in out["sim"].items() if k not in SIM_RUN_ONLY_KEYS}
     return json.dumps(out, sort_keys=True)
 
 

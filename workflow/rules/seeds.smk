@@ -116,7 +116,7 @@ rule seeds_simulate:
     threads: config["sim"]["workers"]
     shell:
         "assemblybench simulate --dataset {params.dataset:q} --predictions {input.predictions:q} "
-        "--setting {wildcards.setting:q} --out {output:q} --config {params.config:q} --log {log:q}"
+        "--setting {wildcards.setting:q} --out {output:q} --config {params.config:q} --workers {threads} --log {log:q}"
 
 
 def seeds_evaluate_inputs(wildcards):

@@ -38,7 +38,7 @@ rule simulate_gt_arm:
     threads: config["sim"]["workers"]
     shell:
         "assemblybench simulate-gt-arm --dataset {params.dataset:q} --out {output:q} {params.flags:q} "
-        "--config {params.config:q} --log {log:q}"
+        "--config {params.config:q} --workers {threads} --log {log:q}"
 
 
 rule friction_ablation:
@@ -80,4 +80,4 @@ rule physics_postprocess:
     shell:
         "assemblybench postprocess --dataset {params.dataset:q} --predictions {input.predictions:q} "
         "--variant {POSTPROCESS_VARIANT:q} --setting {POSTPROCESS_SETTING:q} --out {output.table:q} "
-        "--poses-out {output.poses:q} --config {params.config:q} --log {log:q}"
+        "--poses-out {output.poses:q} --config {params.config:q} --workers {threads} --log {log:q}"

@@ -18,7 +18,7 @@ rule simulate_rollouts:
     threads: config["sim"]["workers"]
     shell:
         "assemblybench simulate --dataset {params.dataset:q} --predictions {input.predictions:q} "
-        "--setting {wildcards.setting:q} --out {output:q} --config {params.config:q} --log {log:q}"
+        "--setting {wildcards.setting:q} --out {output:q} --config {params.config:q} --workers {threads} --log {log:q}"
 
 
 rule simulate_ground_truth:
@@ -36,4 +36,4 @@ rule simulate_ground_truth:
         dataset=DATASET,
     threads: config["sim"]["workers"]
     shell:
-        "assemblybench simulate-gt --dataset {params.dataset:q} --out {output:q} --config {params.config:q} --log {log:q}"
+        "assemblybench simulate-gt --dataset {params.dataset:q} --out {output:q} --config {params.config:q} --workers {threads} --log {log:q}"

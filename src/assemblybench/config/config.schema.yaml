@@ -316,7 +316,7 @@ properties:
       split: {type: ["string", "null"], default: test, description: "Split whose true trajectories simulate-gt replays; null for every assembly."}
       max_assemblies: {type: integer, minimum: 0, default: 0, description: "0 simulates every assembly of split; n > 0 only a fixed, seeded subset of n of them (the same for every variant, setting and ground-truth replay). Simulated metrics are then computed over that subset, static metrics over the whole split."}
       chunk_assemblies: {type: integer, minimum: 1, default: 4, description: "Assemblies per cached chunk of the simulate stage (resumability)."}
-      workers: {type: integer, minimum: 1, default: 1, description: "Processes of the simulate stage (one chunk each); the rollouts do not depend on it. A simulation job asks Snakemake for this many cores."}
+      workers: {type: integer, minimum: 1, default: 1, description: "Processes of the simulate stage (one chunk each); the rollouts do not depend on it. A simulation job asks Snakemake for this many cores and gets them as --workers; it is in no job config nor chunk digest, so changing it reruns nothing."}
 
   sim_experiments:
     type: object

@@ -30,7 +30,6 @@ import hashlib
 import json
 import logging
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -40,7 +39,7 @@ from tqdm import tqdm
 from ..config import code_digest
 from ..io import schema
 from ..io.dataset import Dataset
-from .config import SimConfig, simulated_ids
+from .config import SimConfig, computed_settings, simulated_ids
 from .rollout import RolloutResult, RolloutTask, rollout_batch
 
 log = logging.getLogger(__name__)
@@ -160,7 +159,7 @@ def simulate_chunk(predictions: pd.DataFrame, dataset_root: str, config: SimConf
 
 def _digest(frame: pd.DataFrame, config: SimConfig) -> str:
     h = hashlib.sha256(pd.util.hash_pandas_object(frame, index=False).values.tobytes())
-    h.update(json.dumps(asdict(config), sort_keys=True).encode())
+    h.update(json.dumps(computed_settings(config), sort_keys=True).encode())
     h.update(code_digest("sim").encode())  # new simulator code: recompute, never reuse old rollouts
     return h.hexdigest()[:12]
 

@@ -29,6 +29,7 @@ from ..io import schema
 from ..logs import log_to
 from ..metrics.config import MetricsConfig
 from ..sim.config import SimConfig
+from .simulate import add_workers_option, sim_section
 
 log = logging.getLogger(__name__)
 
@@ -41,6 +42,7 @@ def register(subparsers) -> None:
     p.add_argument("--offset", action="store_true", help="start every moving part sideways (sim_experiments.offset_fraction)")
     p.add_argument("--config", required=True, help="config YAML file, or its sections as JSON")
     p.add_argument("--log", help="log file")
+    add_workers_option(p)
     p.set_defaults(func=run_simulate_arm)
 
     f = subparsers.add_parser("friction-table", help="stuck shares and simulated PA of the friction ablation")
@@ -61,13 +63,14 @@ def register(subparsers) -> None:
     q.add_argument("--poses-out", help="also write the post-processed final poses (PREDICTIONS schema, k = T-1 only)")
     q.add_argument("--config", required=True, help="config YAML file, or its sections as JSON")
     q.add_argument("--log", help="log file")
+    add_workers_option(q)
     q.set_defaults(func=run_postprocess)
 
 
 def _setup(args) -> tuple[dict, SimConfig, MetricsConfig, SimExperimentsConfig, int]:
     log_to(args.log)
     config = load_config(args.config)
-    return (config, build_section(config, "sim"), build_section(config, "metrics"),
+    return (config, sim_section(config, getattr(args, "workers", None)), build_section(config, "metrics"),
             build_section(config, "sim_experiments"), int(config.get("seed", 0)))
 
 

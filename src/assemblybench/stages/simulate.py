@@ -22,6 +22,7 @@ def register(subparsers) -> None:
     p.add_argument("--out", required=True, help="ROLLOUTS table to write")
     p.add_argument("--config", required=True, help="config YAML file, or its sections as JSON")
     p.add_argument("--log", help="log file (progress also goes to stderr)")
+    add_workers_option(p)
     p.set_defaults(func=run_simulate)
 
     g = subparsers.add_parser("simulate-gt", help="Newton rollouts of the dataset's true trajectories")
@@ -29,17 +30,31 @@ def register(subparsers) -> None:
     g.add_argument("--out", required=True, help="ROLLOUTS table to write (variant ground_truth, setting gt_order)")
     g.add_argument("--config", required=True, help="config YAML file, or its sections as JSON")
     g.add_argument("--log", help="log file")
+    add_workers_option(g)
     g.set_defaults(func=run_simulate_gt)
 
 
-def _sim_config(value: str) -> tuple[SimConfig, int]:
-    config = load_config(value)
-    return build_section(config, "sim"), int(config.get("seed", 0))
+def add_workers_option(parser) -> None:
+    """--workers: the workflow passes the process count here, not in --config (sim.RUN_ONLY_KEYS)."""
+    parser.add_argument("--workers", type=int, help="Newton processes, one chunk each (default: sim.workers)")
+
+
+def sim_section(config: dict, workers: int | None) -> SimConfig:
+    """The sim section of `config`, with --workers in place of sim.workers where given."""
+    section = build_section(config, "sim")
+    if workers is not None and workers < 1:
+        raise ValueError(f"--workers {workers}: give 1 or more processes")
+    return section.with_(workers=workers) if workers else section
+
+
+def _sim_config(args) -> tuple[SimConfig, int]:
+    config = load_config(args.config)
+    return sim_section(config, getattr(args, "workers", None)), int(config.get("seed", 0))
 
 
 def run_simulate(args) -> None:
     log_to(args.log)
-    config, seed = _sim_config(args.config)
+    config, seed = _sim_config(args)
     predictions = schema.read_table(args.predictions, schema.PREDICTIONS)
     if args.setting:
         predictions = predictions[predictions.setting == args.setting]
@@ -55,6 +70,6 @@ def run_simulate(args) -> None:
 
 def run_simulate_gt(args) -> None:
     log_to(args.log)
-    config, seed = _sim_config(args.config)
+    config, seed = _sim_config(args)
     preds = gt_predictions(Dataset(args.dataset), config.split, config.max_assemblies, seed)
     simulate_table(preds, args.dataset, args.out, config)
