@@ -9,6 +9,7 @@ from snakemake.utils import validate
 from assemblybench.config import check_splits, import_files, schema_path
 from assemblybench.config.digest import stage_digest
 from assemblybench.models.config import TRAJECTORY_ONLY_TRAIN_KEYS, load_variants
+from assemblybench.sim.config import RUN_ONLY_KEYS as SIM_RUN_ONLY_KEYS
 
 # the package's own schema (src/assemblybench/config/config.schema.yaml): the stages check against it too
 validate(config, schema=schema_path(), set_default=True)
@@ -89,7 +90,6 @@ def is_simulated(variant, setting):
 
 # the sim keys that choose the simulated assemblies (sim.config.simulated_ids)
 SIM_SUBSET_KEYS = ("split", "max_assemblies")
-SIM_RUN_ONLY_KEYS = ("workers",)  # sim.config.RUN_ONLY_KEYS: how a job runs, not what it computes
 
 
 def stage_config(*sections, only=None, sim_subset=False, sim=None):
