@@ -11,8 +11,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from assemblybench.sim.config import SimConfig, computed_settings
-from assemblybench.sim.tasks import _digest
+from assemblybench.sim.config import SimConfig
+from assemblybench.sim.tasks import RUN_ONLY_KEYS, _digest, computed_settings
 from assemblybench.stages.simulate import sim_section
 
 REPO = Path(__file__).resolve().parents[1]
@@ -25,6 +25,12 @@ def test_chunk_digest_ignores_the_process_count_only():
     assert "workers" not in computed_settings(SimConfig(workers=4))
     assert one != _digest(frame, SimConfig(workers=1, mu=0.3))  # a setting of the rollouts does count
     assert one != _digest(frame.assign(tx=[0.0, 0.6]), SimConfig(workers=1))
+
+
+def test_the_workflow_leaves_out_the_same_keys():
+    common = (REPO / "workflow" / "rules" / "common.smk").read_text()
+    listed = re.search(r"^SIM_RUN_ONLY_KEYS = (\(.*\))$", common, re.M)
+    assert listed and eval(listed.group(1)) == RUN_ONLY_KEYS
 
 
 def test_workers_option_overrides_the_config():

@@ -9,7 +9,6 @@ from snakemake.utils import validate
 from assemblybench.config import check_splits, import_files, schema_path
 from assemblybench.config.digest import stage_digest
 from assemblybench.models.config import TRAJECTORY_ONLY_TRAIN_KEYS, load_variants
-from assemblybench.sim.config import RUN_ONLY_KEYS as SIM_RUN_ONLY_KEYS
 
 # the package's own schema (src/assemblybench/config/config.schema.yaml): the stages check against it too
 validate(config, schema=schema_path(), set_default=True)
@@ -90,6 +89,8 @@ def is_simulated(variant, setting):
 
 # the sim keys that choose the simulated assemblies (sim.config.simulated_ids)
 SIM_SUBSET_KEYS = ("split", "max_assemblies")
+# sim.tasks.RUN_ONLY_KEYS (not imported: it would bring Newton into parsing): how a job runs
+SIM_RUN_ONLY_KEYS = ("workers",)
 
 
 def stage_config(*sections, only=None, sim_subset=False, sim=None):

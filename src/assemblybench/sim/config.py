@@ -34,7 +34,7 @@ penalty parameters were chosen), simulated, and scaled back to metres.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -84,7 +84,7 @@ class SimConfig:
     split: str | None = "test"  # assemblies simulated by simulate-gt; None: all (simulate takes every predicted one)
     max_assemblies: int = 0  # > 0: simulate only a seeded subset of this many assemblies of `split` (simulated_ids)
     chunk_assemblies: int = 4  # assemblies per cached chunk (resumability)
-    workers: int = 1  # processes, one chunk each at a time (RUN_ONLY_KEYS)
+    workers: int = 1  # processes, one chunk each at a time
 
     @property
     def effective_mu(self) -> float:
@@ -103,16 +103,6 @@ class SimConfig:
 
     def with_(self, **changes) -> "SimConfig":
         return replace(self, **changes)
-
-
-# Keys that say how a job runs, not what it computes: left out of the chunk digests (and of
-# the workflow's params), so another process count reuses every cached rollout.
-RUN_ONLY_KEYS = ("workers",)
-
-
-def computed_settings(config: SimConfig) -> dict:
-    """The settings a rollout depends on: every field but RUN_ONLY_KEYS."""
-    return {k: v for k, v in asdict(config).items() if k not in RUN_ONLY_KEYS}
 
 
 # second word of the subset's seed sequence, so the subset is not tied to any other draw from `seed`

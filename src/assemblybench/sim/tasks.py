@@ -30,6 +30,7 @@ import hashlib
 import json
 import logging
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -39,10 +40,22 @@ from tqdm import tqdm
 from ..config import code_digest
 from ..io import schema
 from ..io.dataset import Dataset
-from .config import SimConfig, computed_settings, simulated_ids
+from .config import SimConfig, simulated_ids
 from .rollout import RolloutResult, RolloutTask, rollout_batch
 
 log = logging.getLogger(__name__)
+
+# SimConfig fields that say how a job runs, not what it computes: left out of the chunk digests
+# (and of the workflow's job configs, workflow/rules/common.smk), so another process count
+# reuses every cached rollout.
+RUN_ONLY_KEYS = ("workers",)
+
+
+def computed_settings(config: SimConfig) -> dict:
+    """The settings a rollout depends on: every field of `config` but RUN_ONLY_KEYS."""
+    return {k: v for k, v in asdict(config).items() if k not in RUN_ONLY_KEYS}
+
+
 IDENTITY_POSE = np.array([1.0, 0, 0, 0, 0, 0, 0])
 
 
