@@ -35,7 +35,7 @@ def register(subparsers) -> None:
 
 
 def add_workers_option(parser) -> None:
-    """--workers: the workflow passes the process count here, not in --config (sim.RUN_ONLY_KEYS)."""
+    """--workers: the workflow passes the process count here, not in --config (sim.tasks.RUN_ONLY_KEYS)."""
     parser.add_argument("--workers", type=int, help="Newton processes, one chunk each (default: sim.workers)")
 
 
