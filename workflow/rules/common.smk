@@ -89,8 +89,11 @@ def is_simulated(variant, setting):
 
 # the sim keys that choose the simulated assemblies (sim.config.simulated_ids)
 SIM_SUBSET_KEYS = ("split", "max_assemblies")
-# sim.tasks.RUN_ONLY_KEYS (not imported: it would bring Newton into parsing): how a job runs
-SIM_RUN_ONLY_KEYS = ("workers",)
+# the keys that say how a job runs, not what it computes: a rule passes them as --workers
+# {threads}, so another process count reruns nothing. The dataset cache and the manuals'
+# fingerprint leave them out too; sim's are sim.tasks.RUN_ONLY_KEYS (not imported: it would
+# bring Newton into parsing)
+RUN_ONLY_KEYS = {"dataset": ("workers",), "manuals": ("workers",), "sim": ("workers",)}
 
 
 def stage_config(*sections, only=None, sim_subset=False, sim=None):
@@ -108,8 +111,9 @@ def stage_config(*sections, only=None, sim_subset=False, sim=None):
     out = {"seed": config["seed"], **{s: sections_of.get(s, {}) for s in sections}}
     for section, keys in only.items():
         out[section] = {k: v for k, v in sections_of.get(section, {}).items() if k in keys}
-    if "sim" in out:  # the process count: a rule gives it as --workers {threads}, so changing it reruns nothing
-        out["sim"] = {k: v for k, v in out["sim"].items() if k not in SIM_RUN_ONLY_KEYS}
+    for section, keys in RUN_ONLY_KEYS.items():
+        if section in out:
+            out[section] = {k: v for k, v in out[section].items() if k not in keys}
     return json.dumps(out, sort_keys=True)
 
 
