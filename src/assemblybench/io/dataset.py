@@ -58,6 +58,7 @@ class Dataset:
                 f"{self.root}: no assemblies.parquet; build the dataset first "
                 "(snakemake --cores 2 <results>/dataset/assemblies.parquet)"
             )
+        self._positions: dict[str, dict] = {}  # table -> assembly id -> its row positions, filled on first use
 
     @cached_property
     def assemblies(self) -> pd.DataFrame:
@@ -84,10 +85,6 @@ class Dataset:
         if split is not None:
             frame = frame[frame.split == split]
         return sorted(frame.assembly_id)
-
-    @cached_property
-    def _positions(self) -> dict[str, dict]:
-        return {}
 
     def _rows(self, table: str, assembly_id: str) -> pd.DataFrame:
         """The rows of `table` of one assembly, in the table's order (the positions of every
