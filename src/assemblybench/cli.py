@@ -25,7 +25,7 @@ COMMANDS = {
     "features": "features",
     "train": "train",
     "predict": "predict",
-    "simulate": "simulate", "simulate-gt": "simulate",
+    "simulate": "simulate", "simulate-gt": "simulate", "back-out-starts": "back_out",
     "simulate-gt-arm": "sim_experiments", "friction-table": "sim_experiments", "postprocess": "sim_experiments",
     "evaluate": "evaluate", "evaluate-gt-sim": "evaluate", "evaluate-text-effect": "evaluate",
     "classical": "classical",
