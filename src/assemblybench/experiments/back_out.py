@@ -64,6 +64,13 @@ def shifted(trajectory: np.ndarray, distance: float, direction: np.ndarray) -> n
     return out
 
 
+def clearance(model: fcl.BVHModel, pose: np.ndarray, placed: list[fcl.CollisionObject], scale: float) -> float:
+    """Normalised distance of the part `model` at `pose` to the nearest placed part; 0 where it
+    touches or intersects one."""
+    moving = fcl.CollisionObject(model, fcl_transform(pose))
+    return scale * min(gap(moving, other) for other in placed)
+
+
 def back_out_assembly(rows: pd.DataFrame, meshes: dict, scale: float, settings: BackOut) -> tuple[pd.DataFrame, list[dict]]:
     """One (variant, setting, assembly)'s prediction rows with every intersecting start backed
     out, and one MOVES record per step that has earlier parts to clear."""
@@ -76,24 +83,22 @@ def back_out_assembly(rows: pd.DataFrame, meshes: dict, scale: float, settings: 
         trajectory = r[schema.POSE_COLUMNS].to_numpy(float)
         usable = bool(np.isfinite(trajectory).all())
         if placed and usable:
-            def clearance(traj):
-                moving = fcl.CollisionObject(models[part_id], fcl_transform(traj[0]))
-                return scale * min(gap(moving, other) for other in placed)
-
-            before, moved_by = clearance(trajectory), 0.0
+            before = after = clearance(models[part_id], trajectory[0], placed, scale)
+            moved_by = 0.0
             if before < settings.margin:
                 direction = approach_direction(trajectory, scale)
                 n_steps = int(np.floor(settings.max_distance / settings.step + 1e-9))
-                for j in range(1, n_steps + 1):
+                for j in range(1, n_steps + 1):  # the first multiple of the step that clears the margin
                     moved_by = j * settings.step
                     candidate = shifted(trajectory, moved_by / scale, direction)
-                    if clearance(candidate) >= settings.margin:
+                    after = clearance(models[part_id], candidate[0], placed, scale)
+                    if after >= settings.margin:
                         break
                 trajectory = candidate
                 r[schema.POSE_COLUMNS] = trajectory
             moves.append({"variant": r.variant.iloc[0], "setting": r.setting.iloc[0], "assembly_id": r.assembly_id.iloc[0],
                           "step": int(step), "part_id": part_id, "start_gap": before, "moved_by": moved_by,
-                          "cleared": bool(clearance(trajectory) >= settings.margin)})
+                          "cleared": bool(after >= settings.margin)})
         frames.append(r)
         if usable:
             placed.append(fcl.CollisionObject(models[part_id], fcl_transform(trajectory[-1])))
