@@ -107,6 +107,9 @@ seeds:                # the main comparison over training seeds (`snakemake --co
   setting: gt_order
   sim_assemblies: null  # null: the default run's seeded 8 (seed 0 reuses its metrics); 0 simulates all 60 test assemblies per model (README)
 
+diagnosis:             # why simulated success lags static success, on the validation split (`snakemake --cores 2 diagnosis`), not in the default run
+  variants: [assemblydyno, wo_trajectory, manualpa]   # the first is the reference; the oracle rows carry its approach onto the true final poses
+
 report:
   qualitative_variant: assemblydyno
   qualitative_setting: gt_order

@@ -53,6 +53,9 @@ def fake_run(root: Path, *, optional: bool = False) -> Path:
         (results / "figures" / "seeds.png").write_bytes(b"png of seeds")
         (results / "tables" / "validation.md").write_text("Static metrics on the validation split.\n\n"
                                                           "| Model | PA (%) [95% CI] |\n|---|---|\n| assemblydyno | 44.0 [40.0, 48.0] |\n")
+        (results / "tables" / "sim_diagnosis.md").write_text("GT part order, the validation split.\n\n"
+                                                             "| Final poses | sim PA (%) |\n|---|---|\n| true | 68.3 |\n")
+        (results / "figures" / "sim_diagnosis.png").write_bytes(b"png of diagnosis")
         (results / "tables" / "targets.md").write_text("| Target | Met |\n|---|---|\n| AssemblyDyno static PA at least 40 % | yes |\n")
         (results / "tables" / "rollout_starts.md").write_text("### Where rollouts fail: intersecting starts\n\n"
                                                               "| Model | Start inside placed parts (%) |\n|---|---|\n"
@@ -91,7 +94,7 @@ def test_the_block_is_replaced_from_the_run_and_the_rest_kept(repo):
 def test_a_second_run_changes_nothing(repo):
     results = fake_run(repo, optional=True)
     first = update_readme(results, repo / "README.md", repo / "docs")
-    assert repo / "README.md" in first.changed and len(first.changed) == 5  # README and four figures
+    assert repo / "README.md" in first.changed and len(first.changed) == 6  # README and five figures
     files = [repo / "README.md", *sorted((repo / "docs").iterdir())]
     before = {f: (f.read_bytes(), f.stat().st_mtime_ns) for f in files}
     second = update_readme(results, repo / "README.md", repo / "docs")
@@ -139,6 +142,10 @@ def test_optional_tables_and_figures_are_shown_when_the_run_has_them(repo):
     validation = new[new.index("### Validation split"):new.index("### Training seeds")]
     assert new.index("### Fit vs generalisation") < new.index("### Validation split")
     assert "| assemblydyno | 44.0 [40.0, 48.0] |" in validation
+    # the simulation diagnosis (validation split too) after it, with its figure
+    diagnosis = new[new.index("### Why simulated success lags static success"):new.index("### Training seeds")]
+    assert new.index("### Validation split") < new.index("### Why simulated success lags static success")
+    assert "| true | 68.3 |" in diagnosis and "(docs/sim_diagnosis.png)" in diagnosis
     seeds = new[new.index("### Training seeds"):new.index("### Data scaling")]
     assert "| assemblydyno | 1 | 41.2 |" in seeds and "![Training seeds](docs/seeds.png)" in seeds
     scaling = new[new.index("### Data scaling"):]

@@ -25,7 +25,8 @@ def test_jobs_are_summed_per_rule_and_other_targets_left_out(tmp_path):
     for other in ("seeds_train/assemblydyno_seed1.tsv", "scaling_train/manualpa_n30.tsv", "bench_training.tsv",
                   "report/readme.tsv", "report/seeds_table.tsv", "report/scaling_table.tsv",
                   "predict_val_split/assemblydyno.tsv", "evaluate_val_split/assemblydyno.tsv",
-                  "report/validation_table.tsv"):
+                  "report/validation_table.tsv", "diagnosis/assemblydyno_as_predicted_simulate.tsv",
+                  "report/sim_diagnosis_table.tsv"):
         bench(tmp_path, other, 999.0, "1.0", "1.0")
     bench(tmp_path, "report/tables.tsv", 10.0, "900.0", "9.0")
     table = rule_times(tmp_path).set_index("rule")

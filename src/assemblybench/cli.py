@@ -26,7 +26,7 @@ COMMANDS = {
     "train": "train",
     "predict": "predict",
     "simulate": "simulate", "simulate-gt": "simulate", "back-out-starts": "back_out",
-    "oracle-final-poses": "oracle_poses",
+    "oracle-final-poses": "oracle_poses", "sim-diagnosis-table": "sim_diagnosis",
     "simulate-gt-arm": "sim_experiments", "friction-table": "sim_experiments", "postprocess": "sim_experiments",
     "evaluate": "evaluate", "evaluate-gt-sim": "evaluate", "evaluate-text-effect": "evaluate",
     "classical": "classical",

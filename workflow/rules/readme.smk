@@ -9,9 +9,10 @@
 # named in the command, not in params (see VARIANTS_FILE in common.smk)
 README_FILE = os.path.normpath(os.path.join(workflow.current_basedir, "..", "..", "README.md"))
 README_DOCS = os.path.join(os.path.dirname(README_FILE), "docs")
-# shown when the run has them; the validation table and the seeds and data-scaling studies are
-# targets of their own
+# shown when the run has them; the validation table, the simulation diagnosis and the seeds and
+# data-scaling studies are targets of their own
 README_OPTIONAL = [f"{RESULTS}/tables/fit_generalisation.md", f"{RESULTS}/tables/validation.md",
+                   f"{RESULTS}/tables/sim_diagnosis.md", f"{RESULTS}/figures/sim_diagnosis.png",
                    f"{RESULTS}/tables/seeds.md", f"{RESULTS}/figures/seeds.png",
                    f"{RESULTS}/tables/data_scaling.csv", f"{RESULTS}/figures/data_scaling.png"]
 

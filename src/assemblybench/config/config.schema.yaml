@@ -366,6 +366,14 @@ properties:
       setting: {type: string, enum: [standard, gt_order], default: gt_order, description: "Setting predicted, simulated and evaluated (the variants table must simulate it)."}
       sim_assemblies: {type: [integer, "null"], minimum: 0, default: null, description: "Test assemblies simulated per model, as sim.max_assemblies (0: all of them); null: the default run's subset, whose metrics then serve for the top-level seed. Another number simulates and evaluates every seed, the top-level one too, on that subset in the study's own folders."}
 
+  diagnosis:
+    type: object
+    default: {}
+    description: "Why simulated success lags static success (target `diagnosis`, not part of the default run): on every validation assembly, GT order, the predictions of `variants` and every final pose the true one (with the first variant's approach carried onto it, or the heuristic's path), each simulated with its starts as predicted and with every intersecting start backed out along its approach; it reads the `validation` target's predictions."
+    additionalProperties: false
+    properties:
+      variants: {type: array, items: {type: string}, minItems: 1, default: [assemblydyno, wo_trajectory, manualpa], description: "Learned variants simulated; the first is the reference the others are compared with, and the oracle with its approach carries its predicted motion."}
+
   report:
     type: object
     default: {}

@@ -4,7 +4,7 @@ Everything between the lines ``<!-- results:begin -->`` and ``<!-- results:end -
 is replaced by a block built from the run: its size (from the dataset tables),
 the main results table as the report wrote it (``tables/main.md``) and the
 targets it is held to (``tables/targets.md``), the fit-vs-generalisation,
-training-seeds and data-scaling tables where the run has them, the run's figures,
+training-seeds, simulation-diagnosis and data-scaling tables where the run has them, the run's figures,
 copied into the docs folder so the README links files in the repository, and the
 per-rule times of its benchmark files when given. Tables are read back, never
 recomputed, so the README shows what the report shows. An optional file that is
@@ -37,7 +37,11 @@ END = "<!-- results:end -->"
 README_FIGURES = ("steps_pa_sr", "translation_error", "approach", "dataset_stats")
 SCALING = "data_scaling"
 SEEDS = "seeds"  # the seeds study's table and figure (target `seeds`)
-STUDY_FIGURES = {SEEDS: ("Training seeds", "Each training seed of the main variants as a dot, their mean as a bar.")}
+DIAGNOSIS = "sim_diagnosis"  # why simulated success lags static success (target `diagnosis`)
+STUDY_FIGURES = {SEEDS: ("Training seeds", "Each training seed of the main variants as a dot, their mean as a bar."),
+                 DIAGNOSIS: ("Simulated PA by final poses, trajectory and starts",
+                             "Validation split, GT order: each source's simulated PA with its starts as predicted "
+                             "and backed out (assembled count on each bar), its static PA dashed.")}
 SPLIT_ORDER = ("train", "val", "test")
 
 
@@ -61,7 +65,7 @@ def update_readme(results: str | Path, readme: str | Path, docs: str | Path, nam
     results, readme, docs = Path(results), Path(readme), Path(docs)
     text = readme.read_text() if readme.exists() else ""
     begin, end = marker_lines(text, readme)  # before any copying: a README without markers changes nothing
-    figures = [f for f in (*README_FIGURES, SCALING, SEEDS) if (results / "figures" / f"{f}.png").exists()]
+    figures = [f for f in (*README_FIGURES, SCALING, SEEDS, DIAGNOSIS) if (results / "figures" / f"{f}.png").exists()]
     changed = [p for f in figures if (p := _copy_if_changed(results / "figures" / f"{f}.png", docs / f"{f}.png"))]
     links = {f: Path(os.path.relpath(docs / f"{f}.png", readme.parent)).as_posix() for f in figures}
     block = results_block(results, links, name, benchmarks)
@@ -111,6 +115,11 @@ def results_block(results: Path, links: dict[str, str], name: str | None = None,
     validation = tables / "validation.md"
     if validation.exists():  # target validation, where the run has it
         parts.append(_table(validation, "validation", "Validation split"))
+    diagnosis = tables / f"{DIAGNOSIS}.md"
+    if diagnosis.exists():  # target diagnosis, where the run has it
+        parts.append(_table(diagnosis, DIAGNOSIS, "Why simulated success lags static success"))
+        if DIAGNOSIS in links:
+            parts.append(_figure(DIAGNOSIS, links[DIAGNOSIS]))
     seeds = tables / f"{SEEDS}.md"
     if seeds.exists():
         parts.append(_table(seeds, SEEDS, "Training seeds"))

@@ -2,8 +2,8 @@
 
 A job's benchmark file sits at ``<rule folder>/<wildcards>.tsv`` or ``<rule>.tsv``; its first
 path component names the rule. Jobs of the targets outside the default one (the benchmarks,
-the seeds and data-scaling studies, the README block) are left out, so the table is what
-`snakemake --cores 2` costs.
+the seeds and data-scaling studies, the simulation diagnosis, the README block) are left out,
+so the table is what `snakemake --cores 2` costs.
 """
 
 from __future__ import annotations
@@ -13,8 +13,8 @@ from pathlib import Path
 import pandas as pd
 
 # relative paths (posix) of benchmark files that belong to other targets than the default one
-OTHER_TARGETS = ("bench_", "scaling_", "seeds_", "predict_val_split", "evaluate_val_split", "report/readme",
-                 "report/scaling_table", "report/seeds_table", "report/validation_table")
+OTHER_TARGETS = ("bench_", "scaling_", "seeds_", "predict_val_split", "evaluate_val_split", "diagnosis/", "report/readme",
+                 "report/scaling_table", "report/seeds_table", "report/validation_table", "report/sim_diagnosis_table")
 COLUMNS = ["rule", "jobs", "total (s)", "longest job (s)", "CPU (s)", "peak memory (MB)"]
 
 

@@ -1,0 +1,253 @@
+"""Why simulated success lags static success: the validation split's diagnosis table.
+
+Each case is a set of commanded trajectories that the simulate and evaluate stages ran like
+a variant's. A case is named ``<source>/<starts>``:
+
+- source: a model's own predictions (its name), or every final pose the true one with the
+  reference model's approach carried onto it (``oracle_predicted``) or with the paper's
+  heuristic path (``oracle_heuristic``), both from ``oracle-final-poses``;
+- starts: ``as_predicted``, or ``backed_out`` (``back-out-starts``: every start that
+  intersects a placed part moved out along its own approach).
+
+Per case (``diagnosis_rows``): static PA, simulated PA and SR, the share of simulated starts
+inside placed parts, the starts the back-out moved, how far the statically correct parts'
+final positions are from the true ones (``final_offsets``: PA's chamfer threshold admits
+offsets many times the fits' clearance), and the parts that are correct statically but end
+outside PA's threshold in Newton without blowing up (stopped by contact), with how far their
+last simulated position is from the commanded final one (% of the assembly's longest side). ``comparison_rows`` pairs the reference source with each other source of the
+same final poses and starts over the assemblies both ran.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..io import schema
+from ..report.generalisation import write_figure
+from ..report.results import aggregate, per_assembly, per_part
+from ..report.seeds import paired_assemblies
+from ..report.tables import to_markdown
+
+STARTS = ("as_predicted", "backed_out")
+ORACLES = {"oracle_predicted": "predicted", "oracle_heuristic": "heuristic"}  # source -> oracle-final-poses --approach
+
+
+@dataclass(frozen=True)
+class Case:
+    """The tables of one simulated case; `moves` only for backed-out starts."""
+
+    metrics: pd.DataFrame
+    rollouts: pd.DataFrame
+    predictions: pd.DataFrame
+    moves: pd.DataFrame | None = None
+
+
+def split_case(name: str) -> tuple[str, str]:
+    """``source/starts`` -> (source, starts), with a clear error for another form."""
+    source, sep, starts = name.partition("/")
+    if not sep or not source or starts not in STARTS:
+        raise ValueError(f"case {name!r}: expected SOURCE/STARTS with STARTS one of {STARTS}")
+    return source, starts
+
+
+def final_poses_of(source: str) -> str:
+    return "true" if source in ORACLES else "predicted"
+
+
+def _final_positions(frame: pd.DataFrame) -> pd.DataFrame:
+    """The last pose's translation of every (assembly, part)."""
+    last = frame.loc[frame.groupby(["assembly_id", "part_id"]).k.idxmax()]
+    return last.set_index(["assembly_id", "part_id"])[["tx", "ty", "tz"]]
+
+
+def stopped_by_contact(case: Case, scales: pd.Series) -> pd.Series:
+    """Distance (share of the assembly size) from each stopped part's last simulated position to its
+    commanded final one; stopped: correct statically, not correct in simulation, not blown up."""
+    static = per_part(case.metrics, "part_correct")
+    sim = per_part(case.metrics, "sim_part_correct")
+    failed = per_part(case.metrics, "sim_failed")
+    both = pd.concat([static.rename("static"), sim.rename("sim"), failed.rename("failed")], axis=1, join="inner")
+    stopped = both.index[(both.static == 1) & (both.sim == 0) & (both.failed == 0)]
+    executed = _final_positions(case.rollouts[case.rollouts.setting == "gt_order"])
+    commanded = _final_positions(case.predictions[case.predictions.setting == "gt_order"])
+    stopped = stopped.intersection(executed.index).intersection(commanded.index)
+    gap = np.linalg.norm(executed.loc[stopped].to_numpy() - commanded.loc[stopped].to_numpy(), axis=1)
+    scale = scales.reindex(stopped.get_level_values("assembly_id")).to_numpy()
+    return pd.Series(gap * scale, index=stopped, name="distance")
+
+
+def final_offsets(predictions: pd.DataFrame, trajectories: pd.DataFrame, parts: pd.DataFrame) -> pd.Series:
+    """Distance (metres) from each part's commanded final position to the nearest true final
+    position among the parts identical to it (its group), since PA's matching lets identical
+    parts trade places."""
+    commanded = _final_positions(predictions[predictions.setting == "gt_order"])
+    true = _final_positions(trajectories).join(parts.set_index(["assembly_id", "part_id"]).group_id)
+    groups = {key: rows[["tx", "ty", "tz"]].to_numpy() for key, rows in
+              true.reset_index().groupby(["assembly_id", "group_id"])}
+    group_of = true.group_id
+    out = {}
+    for (aid, pid), position in commanded.iterrows():
+        if (aid, pid) in group_of.index:
+            candidates = groups[(aid, group_of.loc[(aid, pid)])]
+            out[(aid, pid)] = float(np.min(np.linalg.norm(candidates - position.to_numpy(), axis=1)))
+    return pd.Series(out, name="offset", dtype=float)
+
+
+def diagnosis_rows(cases: dict[str, Case], scales: pd.Series, offsets: dict[str, pd.Series] | None = None) -> pd.DataFrame:
+    """One row per case (module docstring); shares in [0, 1], distances as shares of the assembly
+    size. With `offsets` (case -> ``final_offsets``), also the statically correct parts' median
+    offset from their true final position, in mm and as a share of the size, and the share of
+    them within 1 mm."""
+    rows = []
+    for name, case in cases.items():
+        source, starts = split_case(name)
+        agg = aggregate(case.metrics)
+        sim_sr = per_assembly(case.metrics, "sim_sr")
+        correct = per_part(case.metrics, "part_correct")
+        static_correct = int((correct == 1).sum())
+        stopped = stopped_by_contact(case, scales)
+        offset = pd.Series(dtype=float)
+        if offsets is not None and name in offsets:
+            offset = offsets[name].reindex(correct.index[correct == 1]).dropna()
+        offset_share = offset * scales.reindex(offset.index.get_level_values(0)).to_numpy()
+        moved = case.moves[case.moves.moved_by > 0] if case.moves is not None else None
+        rows.append({
+            "source": source, "final_poses": final_poses_of(source), "starts": starts,
+            "n_assemblies": int(len(sim_sr)), "n_parts": int(agg.get("n_parts", np.nan)),
+            "pa": agg.get("pa", np.nan), "sim_pa": agg.get("sim_pa", np.nan),
+            "sim_sr": agg.get("sim_sr", np.nan), "n_sim_assembled": int((sim_sr == 1).sum()),
+            "sim_start_intersects": agg.get("sim_start_intersects", np.nan),
+            "n_starts_moved": int(len(moved)) if moved is not None else 0,
+            "n_starts_checked": int(len(case.moves)) if case.moves is not None else 0,
+            "moved_by_q50": float(moved.moved_by.median()) if moved is not None and len(moved) else np.nan,
+            "n_static_correct": static_correct, "n_stopped": int(len(stopped)),
+            "stopped_distance_q50": float(stopped.median()) if len(stopped) else np.nan,
+            "stopped_distance_q25": float(stopped.quantile(0.25)) if len(stopped) else np.nan,
+            "stopped_distance_q75": float(stopped.quantile(0.75)) if len(stopped) else np.nan,
+            "correct_offset_q50_mm": 1000 * float(offset.median()) if len(offset) else np.nan,
+            "correct_offset_q50": float(offset_share.median()) if len(offset) else np.nan,
+            "correct_within_1mm": float((offset <= 1e-3).mean()) if len(offset) else np.nan,
+        })
+    return pd.DataFrame(rows)
+
+
+def comparison_rows(cases: dict[str, Case], reference: str, level: float = 0.95, n_resamples: int = 1000,
+                    seed: int = 0) -> pd.DataFrame:
+    """The reference source (or, with true final poses, ``oracle_predicted``) against every other
+    source of the same final poses and starts: paired sim PA difference with its bootstrap
+    interval, the assemblies only one of the two assembled, and the sign test on those."""
+    rows = []
+    for name, case in cases.items():
+        source, starts = split_case(name)
+        ref_source = "oracle_predicted" if final_poses_of(source) == "true" else reference
+        ref_name = f"{ref_source}/{starts}"
+        if source == ref_source or ref_name not in cases:
+            continue
+        runs = [(0, ref_source, cases[ref_name].metrics), (0, source, case.metrics)]
+        pair = paired_assemblies(runs, ref_source, "gt_order", level, n_resamples, seed).iloc[0]
+        rows.append({"reference": ref_source, "other": source, "final_poses": final_poses_of(source), "starts": starts,
+                     "n_sim_pairs": int(pair["n_sim_pairs"]), "sim_pa_diff": pair["sim_pa_diff"],
+                     "sim_pa_diff_lo": pair["sim_pa_diff_lo"], "sim_pa_diff_hi": pair["sim_pa_diff_hi"],
+                     "sim_sr_only_reference": int(pair["sim_sr_only_reference"]),
+                     "sim_sr_only_other": int(pair["sim_sr_only_model"]), "sim_sr_sign_p": pair["sim_sr_sign_p"]})
+    return pd.DataFrame(rows)
+
+
+def read_case(metrics: str, rollouts: str, predictions: str, moves: str | None) -> Case:
+    return Case(metrics=schema.read_table(metrics, schema.METRICS),
+                rollouts=schema.read_table(rollouts, schema.ROLLOUTS),
+                predictions=schema.read_table(predictions, schema.PREDICTIONS),
+                moves=pd.read_csv(moves) if moves else None)
+
+
+# ---------------------------------------------------------------- presentation
+
+def _label(source: str, labels: dict[str, str]) -> str:
+    if source == "oracle_heuristic":
+        return "heuristic"
+    if source == "oracle_predicted":
+        return labels.get("reference", "reference")
+    return labels.get(source, source)
+
+
+def _pct(value: float) -> str:
+    return "n/a" if not np.isfinite(value) else f"{100 * value:.1f}"
+
+
+def diagnosis_markdown(rows: pd.DataFrame, comparisons: pd.DataFrame, labels: dict[str, str], level: float) -> str:
+    """The two tables as Markdown, each under a sentence on what its columns are."""
+    shown = pd.DataFrame({
+        "Final poses": rows.final_poses,
+        "Trajectory": [_label(s, labels) for s in rows.source],
+        "Starts": rows.starts.str.replace("_", " "),
+        "static PA (%)": rows.pa.map(_pct),
+        "sim PA (%)": rows.sim_pa.map(_pct),
+        "sim SR": [f"{a} of {n}" for a, n in zip(rows.n_sim_assembled, rows.n_assemblies)],
+        "simulated starts inside placed parts (%)": rows.sim_start_intersects.map(_pct),
+        "starts moved": [f"{m} of {c}" if s == "backed_out" else "-"
+                         for m, c, s in zip(rows.n_starts_moved, rows.n_starts_checked, rows.starts)],
+        "statically correct, stopped in sim": [f"{s} of {c}" for s, c in zip(rows.n_stopped, rows.n_static_correct)],
+        "statically correct: offset 50% (mm / % size)": [
+            "-" if not np.isfinite(mm) else f"{mm:.1f} / {100 * share:.1f}"
+            for mm, share in zip(rows.correct_offset_q50_mm, rows.correct_offset_q50)],
+        "statically correct within 1 mm (%)": rows.correct_within_1mm.map(_pct),
+        "stopped: distance 25/50/75% (% size)": [
+            "-" if not np.isfinite(b) else f"{100 * a:.1f} / {100 * b:.1f} / {100 * c:.1f}"
+            for a, b, c in zip(rows.stopped_distance_q25, rows.stopped_distance_q50, rows.stopped_distance_q75)],
+    })
+    text = [to_markdown(shown)]
+    if len(comparisons):
+        paired = pd.DataFrame({
+            "Final poses": comparisons.final_poses,
+            "Starts": comparisons.starts.str.replace("_", " "),
+            "Comparison": [f"{_label(r, labels)} - {_label(o, labels)}"
+                           for r, o in zip(comparisons.reference, comparisons.other)],
+            f"sim PA difference (points) [{level:.0%} CI]": [
+                f"{100 * d:+.1f} [{100 * lo:+.1f}, {100 * hi:+.1f}]"
+                for d, lo, hi in zip(comparisons.sim_pa_diff, comparisons.sim_pa_diff_lo, comparisons.sim_pa_diff_hi)],
+            "assembled by one only": [f"{a} against {b}" for a, b in
+                                      zip(comparisons.sim_sr_only_reference, comparisons.sim_sr_only_other)],
+            "sign test p": comparisons.sim_sr_sign_p.map(lambda p: f"{p:.2f}"),
+        })
+        text.append(to_markdown(paired))
+    return "\n".join(text)
+
+
+def diagnosis_figure(rows: pd.DataFrame, labels: dict[str, str], path_stem: Path) -> list[Path]:
+    """Simulated PA of every case, grouped by final poses and trajectory, starts as predicted
+    and backed out side by side, with each bar's assembled count on it and the group's static
+    PA as a dashed line. Writes .png and .pdf."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    groups = list(dict.fromkeys(zip(rows.final_poses, rows.source)))
+    fig, ax = plt.subplots(figsize=(1.6 * len(groups) + 2, 3.4))
+    width = 0.38
+    for j, starts in enumerate(STARTS):
+        for i, (poses, source) in enumerate(groups):
+            row = rows[(rows.source == source) & (rows.starts == starts)]
+            if row.empty:
+                continue
+            r = row.iloc[0]
+            x = i + (j - 0.5) * width
+            ax.bar(x, 100 * r.sim_pa, width, color=("tab:blue", "tab:orange")[j],
+                   label=starts.replace("_", " ") if i == 0 else None)
+            ax.text(x, 100 * r.sim_pa + 1, f"{r.n_sim_assembled}/{r.n_assemblies}", ha="center", fontsize=7)
+    for i, (poses, source) in enumerate(groups):  # what the same final poses score without the simulator
+        static = rows[rows.source == source].pa.iloc[0]
+        ax.hlines(100 * static, i - width, i + width, colors="black", linestyles="--",
+                  label="static PA" if i == 0 else None)
+    ax.set_xticks(range(len(groups)),
+                  [f"{_label(s, labels)}\n({p} final poses)" for p, s in groups], fontsize=7)
+    ax.set_ylabel("simulated PA (%), GT order")
+    ax.set_ylim(0, 100)
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(title="starts", fontsize=7, title_fontsize=7)
+    fig.tight_layout()
+    return write_figure(fig, path_stem)
