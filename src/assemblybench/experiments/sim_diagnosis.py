@@ -14,8 +14,9 @@ inside placed parts, the starts the back-out moved, how far the statically corre
 final positions are from the true ones (``final_offsets``: PA's chamfer threshold admits
 offsets many times the fits' clearance), and the parts that are correct statically but end
 outside PA's threshold in Newton without blowing up (stopped by contact), with how far their
-last simulated position is from the commanded final one (% of the assembly's longest side). ``comparison_rows`` pairs the reference source with each other source of the
-same final poses and starts over the assemblies both ran.
+last simulated position is from the commanded final one (% of the assembly's longest side).
+``comparison_rows`` pairs the reference source with each other source of the same final
+poses and starts over the assemblies both ran.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from ..report.seeds import paired_assemblies
 from ..report.tables import to_markdown
 
 STARTS = ("as_predicted", "backed_out")
-ORACLES = {"oracle_predicted": "predicted", "oracle_heuristic": "heuristic"}  # source -> oracle-final-poses --approach
+ORACLE_SOURCES = ("oracle_predicted", "oracle_heuristic")  # oracle-final-poses --approach predicted / heuristic
 
 
 @dataclass(frozen=True)
@@ -55,7 +56,7 @@ def split_case(name: str) -> tuple[str, str]:
 
 
 def final_poses_of(source: str) -> str:
-    return "true" if source in ORACLES else "predicted"
+    return "true" if source in ORACLE_SOURCES else "predicted"
 
 
 def _final_positions(frame: pd.DataFrame) -> pd.DataFrame:
@@ -246,8 +247,8 @@ def diagnosis_figure(rows: pd.DataFrame, labels: dict[str, str], path_stem: Path
     ax.set_xticks(range(len(groups)),
                   [f"{_label(s, labels)}\n({p} final poses)" for p, s in groups], fontsize=7)
     ax.set_ylabel("simulated PA (%), GT order")
-    ax.set_ylim(0, 100)
+    ax.set_ylim(0, 105)  # room above the true poses' 100 % static PA
     ax.grid(axis="y", alpha=0.3)
-    ax.legend(title="starts", fontsize=7, title_fontsize=7)
+    ax.legend(title="starts", fontsize=7, title_fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
     fig.tight_layout()
     return write_figure(fig, path_stem)
