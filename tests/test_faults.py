@@ -281,6 +281,17 @@ def test_a_variants_table_without_assemblydyno_names_the_missing_row(tmp_path):
     assert "the variant 'assemblydyno', which" in done.stdout + done.stderr and "add that row" in done.stdout + done.stderr
 
 
+def test_the_diagnosis_target_plans_its_cases_and_names_an_unknown_variant(tmp_path):
+    done = _dry_run(tmp_path, "{}\n", "diagnosis")
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    # three models and two oracles, each with its starts as predicted and backed out
+    assert done.stdout.count("rule diagnosis_simulate:") == 10 and done.stdout.count("rule diagnosis_oracle:") == 2
+    assert "rule train_variant:" in done.stdout  # from a fresh folder it builds what the predictions need
+    done = _dry_run(tmp_path, "diagnosis:\n  variants: [assemblydyno, not_a_variant]\n", "diagnosis")
+    assert done.returncode != 0
+    assert "config diagnosis.variants: ['not_a_variant'] are not learned variants" in done.stdout + done.stderr
+
+
 # ---------------------------------------------------------------- bad import paths, nothing usable
 
 def test_an_import_path_that_is_a_file_is_an_error_naming_it(tmp_path, real_assemblies):

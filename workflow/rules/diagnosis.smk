@@ -3,7 +3,7 @@
 # true one with the first variant's approach or the heuristic's (oracle-final-poses), each
 # simulated with its starts as predicted and backed out (back-out-starts) on all validation
 # assemblies, evaluated, and tabulated (sim-diagnosis-table). It reuses the `validation`
-# target's predictions; no training. About 25 minutes on 2 cores.
+# target's predictions; no training. About 32 minutes on 2 cores.
 
 DIAGNOSIS = config["diagnosis"]
 DIAGNOSIS_REFERENCE = DIAGNOSIS["variants"][0]
@@ -24,8 +24,8 @@ def diagnosis_problem():
     """What is wrong with the diagnosis section for this variants table, or None (checked when
     the target is planned, like the seeds section)."""
     unknown = [v for v in DIAGNOSIS["variants"] if v not in VARIANTS or not VARIANTS[v].learned]
-    if unknown or not DIAGNOSIS["variants"]:
-        return f"config diagnosis.variants: {unknown or 'none'} are not learned variants of {VARIANTS_FILE}"
+    if unknown:  # the schema asks for at least one
+        return f"config diagnosis.variants: {unknown} are not learned variants of {VARIANTS_FILE}"
     return None
 
 

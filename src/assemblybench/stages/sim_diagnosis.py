@@ -86,8 +86,9 @@ def run(args) -> int:
         f"intersects a placed part moved out along its own approach until it clears them; starts moved, median "
         f"in the CSV). Statically correct, stopped in sim: parts within PA's threshold statically that end "
         f"outside it in Newton without blowing up; distance: from their last simulated position to the commanded "
-        f"final one, in % of the assembly's longest side. Offset: from a statically correct part's final position to the nearest true one among the parts identical to it. The second table pairs the reference with each other "
-        f"trajectory source of the same final poses and starts ({level:.0%} bootstrap interval over assemblies; "
+        f"final one, in % of the assembly's longest side. Offset: from a statically correct part's final "
+        f"position to the nearest true one among the parts identical to it. The second table pairs the "
+        f"reference with each other trajectory source of the same final poses and starts ({level:.0%} bootstrap interval over assemblies; "
         f"exact sign test on the assemblies only one of the two assembled).\n\n"
         + diagnosis_markdown(rows, comparisons, labels, level))
     diagnosis_figure(rows, labels, Path(args.figure))
