@@ -47,7 +47,7 @@ def test_each_section_dataclass_has_the_schema_keys_and_defaults(name):
 def test_every_object_section_of_the_schema_has_a_dataclass():
     top = schema()["properties"]
     sections = {k for k, v in top.items() if v.get("type") == "object"}
-    assert sections - set(SECTIONS) == {"scaling", "seeds"}  # read by the workflow's rules only, never by a stage
+    assert sections - set(SECTIONS) == {"scaling", "seeds", "diagnosis"}  # read by the workflow's rules only, never by a stage
 
 
 @pytest.mark.parametrize("name,bad", [("sim", {"substep": 60}), ("trajectory.categories", {"rotation": 45}),

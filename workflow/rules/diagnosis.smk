@@ -68,7 +68,7 @@ rule diagnosis_oracle:
         dataset=DATASET,
     shell:
         "assemblybench oracle-final-poses --dataset {params.dataset:q} --predictions {input.predictions:q} "
-        "--approach {wildcards.approach} --out {output:q} --log {log:q}"
+        "--approach {wildcards.approach:q} --out {output:q} --log {log:q}"
 
 
 rule diagnosis_back_out:
