@@ -19,20 +19,17 @@ from ..experiments.sim_diagnosis import (
 from ..io.dataset import Dataset
 from ..logs import log_to
 from ..report import paper_numbers as paper
+from .generalisation import _pairs, _stats_kw
 
 log = logging.getLogger(__name__)
 
 
 def _keyed(items: list[str] | None, flag: str) -> dict[str, str]:
     """CASE=PATH items -> {case: path}, each case a SOURCE/STARTS name."""
-    out = {}
-    for item in items or []:
-        case, sep, path = item.partition("=")
-        if not sep or not path:
-            raise ValueError(f"--{flag}: expected SOURCE/STARTS=PATH, got {item!r}")
+    pairs = dict(_pairs(items or [], flag))
+    for case in pairs:
         split_case(case)
-        out[case] = path
-    return out
+    return pairs
 
 
 def register(subparsers) -> None:
@@ -55,9 +52,7 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     log_to(args.log)
-    config = load_config(args.config)
-    metrics_cfg = config.get("metrics") or {}
-    level = float(metrics_cfg.get("ci_level", 0.95))
+    kw = _stats_kw(load_config(args.config))
     keyed = {flag: _keyed(getattr(args, flag), flag) for flag in ("metrics", "rollouts", "predictions", "moves")}
     cases = {}
     for name, metrics in keyed["metrics"].items():
@@ -71,8 +66,7 @@ def run(args) -> int:
     scales = dataset.assemblies.set_index("assembly_id").scale
     offsets = {name: final_offsets(case.predictions, dataset.trajectories, dataset.parts) for name, case in cases.items()}
     rows = diagnosis_rows(cases, scales, offsets)
-    comparisons = comparison_rows(cases, args.reference, level, int(metrics_cfg.get("bootstrap_resamples", 1000)),
-                                  int(config.get("seed", 0)))
+    comparisons = comparison_rows(cases, args.reference, **kw)
     Path(args.out_csv).parent.mkdir(parents=True, exist_ok=True)
     rows.to_csv(args.out_csv, index=False)
     comparisons.to_csv(args.out_paired_csv, index=False)
@@ -88,9 +82,10 @@ def run(args) -> int:
         f"outside it in Newton without blowing up; distance: from their last simulated position to the commanded "
         f"final one, in % of the assembly's longest side. Offset: from a statically correct part's final "
         f"position to the nearest true one among the parts identical to it. The second table pairs the "
-        f"reference with each other trajectory source of the same final poses and starts ({level:.0%} bootstrap interval over assemblies; "
+        f"reference with each other trajectory source of the same final poses and starts "
+        f"({kw['level']:.0%} bootstrap interval over assemblies; "
         f"exact sign test on the assemblies only one of the two assembled).\n\n"
-        + diagnosis_markdown(rows, comparisons, labels, level))
+        + diagnosis_markdown(rows, comparisons, labels, kw["level"]))
     diagnosis_figure(rows, labels, Path(args.figure))
     log.info("simulation diagnosis: %d cases -> %s", len(rows), args.out_md)
     return 0
