@@ -1,6 +1,7 @@
 """True final poses with a variant's own approach: a predicted motion keeps its shape relative to
 its final pose (checked by hand for a translation and a quarter turn), a pose-only variant gets
-the heuristic path from the true poses, and a standard-order table is refused."""
+the heuristic path from the true poses, displaced poses move by the asked share of the size in
+a seeded direction with the base left in place, and a standard-order table is refused."""
 
 from types import SimpleNamespace
 
@@ -32,7 +33,7 @@ class FakeDataset:
     def __init__(self):
         points = np.array([[[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)]] * 2)
         finals = np.array([[*IDENTITY, 0, 0, 0], [*IDENTITY, 0, 0, 1.0]])
-        self.record = SimpleNamespace(part_ids=["base", "box"], points=points,
+        self.record = SimpleNamespace(part_ids=["base", "box"], points=points, scale=2.0,  # longest side 0.5
                                       trajectories=np.repeat(finals[:, None], 3, axis=1))
 
     def load(self, assembly_id, meshes=True):
@@ -66,6 +67,23 @@ def test_a_pose_only_variant_gets_the_heuristic_from_the_true_poses():
     np.testing.assert_allclose(box, expected)
     # by hand: out along +z (from the two parts' centre at z = 0.5) by half the unit cube's diagonal
     np.testing.assert_allclose(box[0, 4:], [0, 0, 1.0 + np.sqrt(3) / 2], atol=1e-12)
+
+
+def test_displaced_final_poses_move_by_the_share_of_the_size_in_a_seeded_direction():
+    true = onto_true_final(predictions(), FakeDataset(), "predicted")
+    out = onto_true_final(predictions(), FakeDataset(), "predicted", offset=0.1, seed=3)
+    shift = (out[schema.POSE_COLUMNS].to_numpy() - true[schema.POSE_COLUMNS].to_numpy())
+    box = (out.part_id == "box").to_numpy()
+    np.testing.assert_allclose(shift[~box], 0.0, atol=1e-12)  # the base stays on its true pose
+    np.testing.assert_allclose(shift[box, :4], 0.0, atol=1e-12)  # rotations are the true ones
+    np.testing.assert_allclose(shift[box, 4:], shift[box, 4:][:1].repeat(3, axis=0), atol=1e-12)  # the whole path moves
+    np.testing.assert_allclose(np.linalg.norm(shift[box, 4:][0]), 0.1 / 2.0, atol=1e-12)  # 0.1 of the side 0.5
+    again = onto_true_final(predictions(), FakeDataset(), "predicted", offset=0.1, seed=3)
+    other = onto_true_final(predictions(), FakeDataset(), "predicted", offset=0.1, seed=4)
+    pd.testing.assert_frame_equal(out, again)
+    assert not np.allclose(other[schema.POSE_COLUMNS].to_numpy(), out[schema.POSE_COLUMNS].to_numpy())
+    with pytest.raises(ValueError, match="0 or more"):
+        onto_true_final(predictions(), FakeDataset(), "predicted", offset=-0.01)
 
 
 def test_the_standard_setting_and_unknown_choices_are_refused():

@@ -56,6 +56,7 @@ def fake_run(root: Path, *, optional: bool = False) -> Path:
         (results / "tables" / "sim_diagnosis.md").write_text("GT part order, the validation split.\n\n"
                                                              "| Final poses | sim PA (%) |\n|---|---|\n| true | 68.3 |\n")
         (results / "figures" / "sim_diagnosis.png").write_bytes(b"png of diagnosis")
+        (results / "figures" / "sim_precision.png").write_bytes(b"png of the precision curve")
         (results / "tables" / "targets.md").write_text("| Target | Met |\n|---|---|\n| AssemblyDyno static PA at least 40 % | yes |\n")
         (results / "tables" / "rollout_starts.md").write_text("### Where rollouts fail: intersecting starts\n\n"
                                                               "| Model | Start inside placed parts (%) |\n|---|---|\n"
@@ -94,7 +95,7 @@ def test_the_block_is_replaced_from_the_run_and_the_rest_kept(repo):
 def test_a_second_run_changes_nothing(repo):
     results = fake_run(repo, optional=True)
     first = update_readme(results, repo / "README.md", repo / "docs")
-    assert repo / "README.md" in first.changed and len(first.changed) == 6  # README and five figures
+    assert repo / "README.md" in first.changed and len(first.changed) == 7  # README and six figures
     files = [repo / "README.md", *sorted((repo / "docs").iterdir())]
     before = {f: (f.read_bytes(), f.stat().st_mtime_ns) for f in files}
     second = update_readme(results, repo / "README.md", repo / "docs")
@@ -146,6 +147,8 @@ def test_optional_tables_and_figures_are_shown_when_the_run_has_them(repo):
     diagnosis = new[new.index("### Why simulated success lags static success"):new.index("### Training seeds")]
     assert new.index("### Validation split") < new.index("### Why simulated success lags static success")
     assert "| true | 68.3 |" in diagnosis and "(docs/sim_diagnosis.png)" in diagnosis
+    assert diagnosis.index("(docs/sim_diagnosis.png)") < diagnosis.index(
+        "![Simulated success against the displacement of the true final poses](docs/sim_precision.png)")
     seeds = new[new.index("### Training seeds"):new.index("### Data scaling")]
     assert "| assemblydyno | 1 | 41.2 |" in seeds and "![Training seeds](docs/seeds.png)" in seeds
     scaling = new[new.index("### Data scaling"):]

@@ -104,7 +104,7 @@ def stage_args(tmp_path, moves):
                            rollouts=[f"{case}={tmp_path}/r.parquet"], predictions=[f"{case}={tmp_path}/p.parquet"],
                            moves=moves, dataset=str(tmp_path), reference="ref", out_md=str(tmp_path / "t.md"),
                            out_csv=str(tmp_path / "t.csv"), out_paired_csv=str(tmp_path / "p.csv"),
-                           figure=str(tmp_path / "f"))
+                           figure=str(tmp_path / "f"), precision_figure=None)
 
 
 def test_identical_parts_may_trade_places_in_the_offset_from_the_truth():
@@ -131,3 +131,30 @@ def test_the_table_and_figure_show_each_case(tmp_path):
     assert "| Ref - Other | +25.0 [" in text and "| 1 against 0 | 1.00 |" in text
     written = diagnosis_figure(rows, {"ref": "Ref"}, tmp_path / "diagnosis")
     assert [p.suffix for p in written] == [".png", ".pdf"] and all(p.stat().st_size > 0 for p in written)
+
+
+def test_displaced_true_poses_are_named_by_their_offset_and_compared_with_the_undisplaced(tmp_path):
+    from assemblybench.experiments.sim_diagnosis import (
+        diagnosis_markdown, final_poses_of, offset_source, precision_figure, source_offset)
+    assert offset_source(0.003) == "oracle_offset_0.003" and source_offset("oracle_offset_0.003") == 0.003
+    assert source_offset("oracle_predicted") == 0.0 and np.isnan(source_offset("ref"))
+    assert [final_poses_of(s) for s in ("ref", "oracle_heuristic", "oracle_offset_0.01")] == [
+        "predicted", "true", "true, displaced"]
+    with pytest.raises(ValueError, match="oracle_offset_<share"):
+        source_offset("oracle_offset_wide")
+    # the undisplaced oracle assembles both assemblies, displaced by 1 % only b
+    cases = {"ref/as_predicted": reference_case(), "oracle_predicted/as_predicted": reference_case(),
+             "oracle_offset_0.01/as_predicted": other_case()}
+    rows = diagnosis_rows(cases, SCALES)
+    assert rows.set_index("source").offset.to_dict() == pytest.approx(
+        {"ref": np.nan, "oracle_predicted": 0.0, "oracle_offset_0.01": 0.01}, nan_ok=True)
+    pairs = comparison_rows(cases, "ref", n_resamples=200)
+    # the displaced case is paired with the undisplaced oracle, not with the model's own poses
+    assert pairs[["reference", "other"]].values.tolist() == [["oracle_predicted", "oracle_offset_0.01"]]
+    text = diagnosis_markdown(rows, pairs, {"ref": "Ref", "reference": "Ref"}, 0.95)
+    assert "| true + 1 % of size | Ref | as predicted |" in text
+    assert "| true + 1 % of size | as predicted | Ref - Ref | +25.0 [" in text
+    written = precision_figure(rows, {"ref": "Ref"}, tmp_path / "precision")
+    assert [p.suffix for p in written] == [".png", ".pdf"] and all(p.stat().st_size > 0 for p in written)
+    with pytest.raises(ValueError, match="no oracle_predicted"):
+        precision_figure(rows[rows.source == "ref"], {}, tmp_path / "none")

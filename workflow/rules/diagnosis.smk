@@ -2,22 +2,28 @@
 # in the default run): the GT-order predictions of diagnosis.variants, and every final pose the
 # true one with the first variant's approach or the heuristic's (oracle-final-poses), each
 # simulated with its starts as predicted and backed out (back-out-starts) on all validation
-# assemblies, evaluated, and tabulated (sim-diagnosis-table). It reuses the `validation`
-# target's predictions; no training. About 32 minutes on 2 cores.
+# assemblies, evaluated, and tabulated (sim-diagnosis-table). Beside them the precision curve:
+# the true final poses displaced by each of diagnosis.offsets with the first variant's approach,
+# starts as predicted. It reuses the `validation` target's predictions; no training. About 45
+# minutes on 2 cores.
 
 DIAGNOSIS = config["diagnosis"]
 DIAGNOSIS_REFERENCE = DIAGNOSIS["variants"][0]
-DIAGNOSIS_SOURCES = [*DIAGNOSIS["variants"], "oracle_predicted", "oracle_heuristic"]
+DIAGNOSIS_SOURCES = [*DIAGNOSIS["variants"], "oracle_predicted", "oracle_heuristic"]  # each with both starts
+DIAGNOSIS_OFFSETS = {f"{r:g}": r for r in DIAGNOSIS["offsets"]}  # as in the source names (sim_diagnosis.offset_source)
+DIAGNOSIS_OFFSET_SOURCES = [f"oracle_offset_{r}" for r in DIAGNOSIS_OFFSETS]  # starts as predicted only
 DIAGNOSIS_CASES = [f"{s}/{starts}" for s in DIAGNOSIS_SOURCES for starts in ("as_predicted", "backed_out")]
+DIAGNOSIS_CASES += [f"{s}/as_predicted" for s in DIAGNOSIS_OFFSET_SOURCES]
 # all validation assemblies simulated and scored
 DIAGNOSIS_SIM = {**config["sim"], "split": "val", "max_assemblies": 0}
 DIAGNOSIS_DIR = f"{RESULTS}/diagnosis"
 
 
 wildcard_constraints:
-    source="|".join(map(re.escape, DIAGNOSIS_SOURCES)),
+    source="|".join(map(re.escape, DIAGNOSIS_SOURCES + DIAGNOSIS_OFFSET_SOURCES)),
     starts="as_predicted|backed_out",
     approach="predicted|heuristic",
+    offset="|".join(map(re.escape, DIAGNOSIS_OFFSETS)) or "(?!)",
 
 
 def diagnosis_problem():
@@ -69,6 +75,25 @@ rule diagnosis_oracle:
     shell:
         "assemblybench oracle-final-poses --dataset {params.dataset:q} --predictions {input.predictions:q} "
         "--approach {wildcards.approach:q} --out {output:q} --log {log:q}"
+
+
+rule diagnosis_oracle_offset:
+    input:
+        DATASET_TABLES,
+        predictions=f"{RESULTS}/variants/{DIAGNOSIS_REFERENCE}/predictions_val.parquet",
+    output:
+        f"{DIAGNOSIS_DIR}/oracle_offset_{{offset}}/as_predicted/predictions.parquet",
+    log:
+        f"{LOGS}/diagnosis/oracle_offset_{{offset}}.log",
+    benchmark:
+        f"{BENCH}/diagnosis/oracle_offset_{{offset}}.tsv"
+    params:
+        code=stage_digest("oracle-final-poses"),
+        dataset=DATASET,
+        seed=config["seed"],
+    shell:
+        "assemblybench oracle-final-poses --dataset {params.dataset:q} --predictions {input.predictions:q} "
+        "--approach predicted --offset {wildcards.offset:q} --seed {params.seed} --out {output:q} --log {log:q}"
 
 
 rule diagnosis_back_out:
@@ -160,6 +185,7 @@ rule diagnosis_table:
         csv=f"{RESULTS}/tables/sim_diagnosis.csv",
         paired=f"{RESULTS}/tables/sim_diagnosis_paired.csv",
         figure=f"{RESULTS}/figures/sim_diagnosis.png",
+        precision_figure=f"{RESULTS}/figures/sim_precision.png",
     log:
         f"{LOGS}/report/sim_diagnosis_table.log",
     benchmark:
@@ -173,11 +199,12 @@ rule diagnosis_table:
         predictions=diagnosis_flags("predictions"),
         moves=diagnosis_flags("moves"),
         figure=lambda wildcards, output: os.path.splitext(output.figure)[0],
+        precision_figure=lambda wildcards, output: os.path.splitext(output.precision_figure)[0],
     shell:
         "assemblybench sim-diagnosis-table --dataset {params.dataset:q} --metrics {params.metrics:q} "
         "--rollouts {params.rollouts:q} --predictions {params.predictions:q} --moves {params.moves:q} "
         "--reference {DIAGNOSIS_REFERENCE:q} --out-md {output.md:q} --out-csv {output.csv:q} --out-paired-csv {output.paired:q} "
-        "--figure {params.figure:q} --config {params.config:q} --log {log:q}"
+        "--figure {params.figure:q} --precision-figure {params.precision_figure:q} --config {params.config:q} --log {log:q}"
 
 
 rule diagnosis:

@@ -9,6 +9,11 @@ a variant's. A case is named ``<source>/<starts>``:
 - starts: ``as_predicted``, or ``backed_out`` (``back-out-starts``: every start that
   intersects a placed part moved out along its own approach).
 
+A source ``oracle_offset_<r>`` is ``oracle_predicted`` with every final pose after the
+base displaced by r times the assembly size in a seeded random direction
+(``oracle-final-poses --offset``): the precision curve, how far from the true poses the
+simulator still accepts the reference's motion (``precision_figure``).
+
 Per case (``diagnosis_rows``): static PA, simulated PA and SR, the share of simulated starts
 inside placed parts, the starts the back-out moved, how far the statically correct parts'
 final positions are from the true ones (``final_offsets``: PA's chamfer threshold admits
@@ -35,6 +40,25 @@ from ..report.tables import to_markdown
 
 STARTS = ("as_predicted", "backed_out")
 ORACLE_SOURCES = ("oracle_predicted", "oracle_heuristic")  # oracle-final-poses --approach predicted / heuristic
+OFFSET_PREFIX = "oracle_offset_"  # + the offset: oracle_predicted with displaced final poses
+
+
+def offset_source(offset: float) -> str:
+    """The source name of the true final poses displaced by `offset` (a share of the size)."""
+    return f"{OFFSET_PREFIX}{offset:g}"
+
+
+def source_offset(source: str) -> float:
+    """The displacement of a source's final poses from the true ones (share of the size): 0 for
+    the oracles, r for ``oracle_offset_<r>``, NaN for a model's own predictions."""
+    if source in ORACLE_SOURCES:
+        return 0.0
+    if source.startswith(OFFSET_PREFIX):
+        try:
+            return float(source[len(OFFSET_PREFIX):])
+        except ValueError:
+            raise ValueError(f"source {source!r}: expected {OFFSET_PREFIX}<share of the size>") from None
+    return float("nan")
 
 
 @dataclass(frozen=True)
@@ -56,7 +80,10 @@ def split_case(name: str) -> tuple[str, str]:
 
 
 def final_poses_of(source: str) -> str:
-    return "true" if source in ORACLE_SOURCES else "predicted"
+    offset = source_offset(source)
+    if np.isnan(offset):
+        return "predicted"
+    return "true" if offset == 0 else "true, displaced"
 
 
 def _final_positions(frame: pd.DataFrame) -> pd.DataFrame:
@@ -117,7 +144,7 @@ def diagnosis_rows(cases: dict[str, Case], scales: pd.Series, offsets: dict[str,
         offset_share = offset * scales.reindex(offset.index.get_level_values(0)).to_numpy()
         moved = case.moves[case.moves.moved_by > 0] if case.moves is not None else None
         rows.append({
-            "source": source, "final_poses": final_poses_of(source), "starts": starts,
+            "source": source, "final_poses": final_poses_of(source), "offset": source_offset(source), "starts": starts,
             "n_assemblies": int(len(sim_sr)), "n_parts": int(agg.get("n_parts", np.nan)),
             "pa": agg.get("pa", np.nan), "sim_pa": agg.get("sim_pa", np.nan),
             "sim_sr": agg.get("sim_sr", np.nan), "n_sim_assembled": int((sim_sr == 1).sum()),
@@ -138,13 +165,13 @@ def diagnosis_rows(cases: dict[str, Case], scales: pd.Series, offsets: dict[str,
 
 def comparison_rows(cases: dict[str, Case], reference: str, level: float = 0.95, n_resamples: int = 1000,
                     seed: int = 0) -> pd.DataFrame:
-    """The reference source (or, with true final poses, ``oracle_predicted``) against every other
-    source of the same final poses and starts: paired sim PA difference with its bootstrap
+    """The reference source (or, with true final poses, displaced or not, ``oracle_predicted``)
+    against every other source of the same starts: paired sim PA difference with its bootstrap
     interval, the assemblies only one of the two assembled, and the sign test on those."""
     rows = []
     for name, case in cases.items():
         source, starts = split_case(name)
-        ref_source = "oracle_predicted" if final_poses_of(source) == "true" else reference
+        ref_source = "oracle_predicted" if np.isfinite(source_offset(source)) else reference
         ref_name = f"{ref_source}/{starts}"
         if source == ref_source or ref_name not in cases:
             continue
@@ -170,7 +197,7 @@ def read_case(metrics: str, rollouts: str, predictions: str, moves: str | None) 
 def _label(source: str, labels: dict[str, str]) -> str:
     if source == "oracle_heuristic":
         return "heuristic"
-    if source == "oracle_predicted":
+    if source == "oracle_predicted" or source.startswith(OFFSET_PREFIX):
         return labels.get("reference", "reference")
     return labels.get(source, source)
 
@@ -179,10 +206,14 @@ def _pct(value: float) -> str:
     return "n/a" if not np.isfinite(value) else f"{100 * value:.1f}"
 
 
+def _poses(final_poses: str, offset: float) -> str:
+    return f"true + {100 * offset:g} % of size" if final_poses == "true, displaced" else final_poses
+
+
 def diagnosis_markdown(rows: pd.DataFrame, comparisons: pd.DataFrame, labels: dict[str, str], level: float) -> str:
     """The two tables as Markdown, each under a sentence on what its columns are."""
     shown = pd.DataFrame({
-        "Final poses": rows.final_poses,
+        "Final poses": [_poses(p, r) for p, r in zip(rows.final_poses, rows.offset)],
         "Trajectory": [_label(s, labels) for s in rows.source],
         "Starts": rows.starts.str.replace("_", " "),
         "static PA (%)": rows.pa.map(_pct),
@@ -203,7 +234,7 @@ def diagnosis_markdown(rows: pd.DataFrame, comparisons: pd.DataFrame, labels: di
     text = [to_markdown(shown)]
     if len(comparisons):
         paired = pd.DataFrame({
-            "Final poses": comparisons.final_poses,
+            "Final poses": [_poses(p, source_offset(o)) for p, o in zip(comparisons.final_poses, comparisons.other)],
             "Starts": comparisons.starts.str.replace("_", " "),
             "Comparison": [f"{_label(r, labels)} - {_label(o, labels)}"
                            for r, o in zip(comparisons.reference, comparisons.other)],
@@ -221,12 +252,13 @@ def diagnosis_markdown(rows: pd.DataFrame, comparisons: pd.DataFrame, labels: di
 def diagnosis_figure(rows: pd.DataFrame, labels: dict[str, str], path_stem: Path) -> list[Path]:
     """Simulated PA of every case, grouped by final poses and trajectory, starts as predicted
     and backed out side by side, with each bar's assembled count on it and the group's static
-    PA as a dashed line. Writes .png and .pdf."""
+    PA as a dashed line; the displaced true poses are ``precision_figure``'s. Writes .png and .pdf."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    rows = rows[rows.final_poses != "true, displaced"]
     groups = list(dict.fromkeys(zip(rows.final_poses, rows.source)))
     fig, ax = plt.subplots(figsize=(1.6 * len(groups) + 2, 3.4))
     width = 0.38
@@ -250,5 +282,43 @@ def diagnosis_figure(rows: pd.DataFrame, labels: dict[str, str], path_stem: Path
     ax.set_ylim(0, 105)  # room above the true poses' 100 % static PA
     ax.grid(axis="y", alpha=0.3)
     ax.legend(title="starts", fontsize=7, title_fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    fig.tight_layout()
+    return write_figure(fig, path_stem)
+
+
+def precision_figure(rows: pd.DataFrame, labels: dict[str, str], path_stem: Path) -> list[Path]:
+    """Simulated PA and SR of the reference's motion on the true final poses displaced by each
+    offset (log axis; undisplaced at the left edge), static PA dashed, and each model's median
+    offset of its statically correct parts (starts as predicted) as a vertical line. Writes
+    .png and .pdf."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    curve = rows[(rows.final_poses != "predicted") & (rows.source != "oracle_heuristic")
+                 & (rows.starts == "as_predicted")].sort_values("offset")
+    if curve.empty:
+        raise ValueError("precision figure: no oracle_predicted or oracle_offset_* case with starts as predicted")
+    displaced = curve[curve.offset > 0]
+    left = 0.5 * displaced.offset.min() if len(displaced) else 1e-3  # where the undisplaced poses are drawn
+    x = 100 * curve.offset.where(curve.offset > 0, left)
+    fig, ax = plt.subplots(figsize=(5.6, 3.4))
+    ax.plot(x, 100 * curve.sim_pa, "o-", color="tab:blue", label="sim PA")
+    ax.plot(x, 100 * curve.n_sim_assembled / curve.n_assemblies, "s-", color="tab:green", label="sim SR")
+    ax.plot(x, 100 * curve.pa, "k--", lw=1, label="static PA")
+    models = rows[(rows.final_poses == "predicted") & (rows.starts == "as_predicted")].dropna(subset=["correct_offset_q50"])
+    for i, r in enumerate(models.itertuples()):
+        ax.axvline(100 * r.correct_offset_q50, color=f"C{3 + i}", lw=1, ls=":",
+                   label=f"{_label(r.source, labels)}: median offset of its correct parts")
+    ax.set_xscale("log")
+    ticks = [100 * left, *(100 * displaced.offset)]
+    ax.set_xticks(ticks, ["0", *[f"{t:g}" for t in 100 * displaced.offset]])
+    ax.minorticks_off()
+    ax.set_xlabel("final poses displaced from the true ones (% of the assembly size)")
+    ax.set_ylabel("% (GT order, validation)")
+    ax.set_ylim(0, 105)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.0, 1.0))
     fig.tight_layout()
     return write_figure(fig, path_stem)

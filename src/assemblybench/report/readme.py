@@ -38,10 +38,15 @@ README_FIGURES = ("steps_pa_sr", "translation_error", "approach", "dataset_stats
 SCALING = "data_scaling"
 SEEDS = "seeds"  # the seeds study's table and figure (target `seeds`)
 DIAGNOSIS = "sim_diagnosis"  # why simulated success lags static success (target `diagnosis`)
+PRECISION = "sim_precision"  # the same target's precision curve, shown with its table
 STUDY_FIGURES = {SEEDS: ("Training seeds", "Each training seed of the main variants as a dot, their mean as a bar."),
                  DIAGNOSIS: ("Simulated PA by final poses, trajectory and starts",
                              "Validation split, GT order: each source's simulated PA with its starts as predicted "
-                             "and backed out (assembled count on each bar), its static PA dashed.")}
+                             "and backed out (assembled count on each bar), its static PA dashed."),
+                 PRECISION: ("Simulated success against the displacement of the true final poses",
+                             "Validation split, GT order: the reference's motion on the true final poses displaced "
+                             "by a share of the assembly size; dotted, each model's median offset of its "
+                             "statically correct parts.")}
 SPLIT_ORDER = ("train", "val", "test")
 
 
@@ -65,7 +70,8 @@ def update_readme(results: str | Path, readme: str | Path, docs: str | Path, nam
     results, readme, docs = Path(results), Path(readme), Path(docs)
     text = readme.read_text() if readme.exists() else ""
     begin, end = marker_lines(text, readme)  # before any copying: a README without markers changes nothing
-    figures = [f for f in (*README_FIGURES, SCALING, SEEDS, DIAGNOSIS) if (results / "figures" / f"{f}.png").exists()]
+    figures = [f for f in (*README_FIGURES, SCALING, SEEDS, DIAGNOSIS, PRECISION)
+               if (results / "figures" / f"{f}.png").exists()]
     changed = [p for f in figures if (p := _copy_if_changed(results / "figures" / f"{f}.png", docs / f"{f}.png"))]
     links = {f: Path(os.path.relpath(docs / f"{f}.png", readme.parent)).as_posix() for f in figures}
     block = results_block(results, links, name, benchmarks)
@@ -118,8 +124,9 @@ def results_block(results: Path, links: dict[str, str], name: str | None = None,
     diagnosis = tables / f"{DIAGNOSIS}.md"
     if diagnosis.exists():  # target diagnosis, where the run has it
         parts.append(_table(diagnosis, DIAGNOSIS, "Why simulated success lags static success"))
-        if DIAGNOSIS in links:
-            parts.append(_figure(DIAGNOSIS, links[DIAGNOSIS]))
+        for figure in (DIAGNOSIS, PRECISION):
+            if figure in links:
+                parts.append(_figure(figure, links[figure]))
     seeds = tables / f"{SEEDS}.md"
     if seeds.exists():
         parts.append(_table(seeds, SEEDS, "Training seeds"))

@@ -19,6 +19,9 @@ def register(subparsers) -> None:
     p.add_argument("--predictions", required=True, help="predictions table (PREDICTIONS schema)")
     p.add_argument("--approach", required=True, choices=APPROACHES,
                    help="predicted: the predicted motion carried onto the true pose; heuristic: the paper's heuristic path")
+    p.add_argument("--offset", type=float, default=0.0,
+                   help="displace every final pose after the first by this share of the assembly size (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the displacements' directions")
     p.add_argument("--out", required=True, help="PREDICTIONS table to write")
     p.add_argument("--log", help="log file (progress also goes to stderr)")
     p.set_defaults(func=run)
@@ -30,7 +33,8 @@ def run(args) -> int:
     predictions = predictions[predictions.setting == "gt_order"]
     if predictions.empty:
         raise ValueError(f"{args.predictions}: no gt_order predictions; oracle final poses need that setting")
-    out = onto_true_final(predictions, Dataset(args.dataset), args.approach)
+    out = onto_true_final(predictions, Dataset(args.dataset), args.approach, args.offset, args.seed)
     schema.write_table(out, args.out, schema.PREDICTIONS)
-    log.info("%d assemblies on their true final poses, %s approach -> %s", out.assembly_id.nunique(), args.approach, args.out)
+    log.info("%d assemblies on their true final poses (offset %g of the size), %s approach -> %s",
+             out.assembly_id.nunique(), args.offset, args.approach, args.out)
     return 0

@@ -13,6 +13,7 @@ from ..experiments.sim_diagnosis import (
     diagnosis_markdown,
     diagnosis_rows,
     final_offsets,
+    precision_figure,
     read_case,
     split_case,
 )
@@ -45,6 +46,8 @@ def register(subparsers) -> None:
     p.add_argument("--out-csv", required=True, help="one row per case")
     p.add_argument("--out-paired-csv", required=True, help="one row per paired comparison")
     p.add_argument("--figure", required=True, help="figure path without extension (.png and .pdf are written)")
+    p.add_argument("--precision-figure", help="figure path without extension: sim PA and SR against the displacement "
+                                               "of the true final poses (needs oracle_predicted/as_predicted)")
     p.add_argument("--config", required=True, help="config YAML file, or its sections as JSON")
     p.add_argument("--log", default=None)
     p.set_defaults(func=run)
@@ -76,7 +79,9 @@ def run(args) -> int:
         f"GT part order, all {n} assemblies of the validation split simulated (the test split is not used here). "
         f"Each row commands other trajectories to the same simulator and metrics: a model's own predictions or, as "
         f"oracle, every final pose the true one with the reference model's motion carried onto it or with the "
-        f"paper's heuristic path (true final poses); starts as predicted, or backed out (every start that "
+        f"paper's heuristic path (true final poses), or the true final poses each displaced by a share of the "
+        f"assembly's longest side in a seeded random direction with the reference's motion (the base part stays); "
+        f"starts as predicted, or backed out (every start that "
         f"intersects a placed part moved out along its own approach until it clears them; starts moved, median "
         f"in the CSV). Statically correct, stopped in sim: parts within PA's threshold statically that end "
         f"outside it in Newton without blowing up; distance: from their last simulated position to the commanded "
@@ -87,5 +92,7 @@ def run(args) -> int:
         f"exact sign test on the assemblies only one of the two assembled).\n\n"
         + diagnosis_markdown(rows, comparisons, labels, kw["level"]))
     diagnosis_figure(rows, labels, Path(args.figure))
+    if args.precision_figure:
+        precision_figure(rows, labels, Path(args.precision_figure))
     log.info("simulation diagnosis: %d cases -> %s", len(rows), args.out_md)
     return 0
