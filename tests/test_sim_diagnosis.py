@@ -153,7 +153,7 @@ def test_displaced_true_poses_are_named_by_their_offset_and_compared_with_the_un
     assert pairs[["reference", "other"]].values.tolist() == [["oracle_predicted", "oracle_offset_0.01"]]
     text = diagnosis_markdown(rows, pairs, {"ref": "Ref", "reference": "Ref"}, 0.95)
     assert "| true + 1 % of size | Ref | as predicted |" in text
-    assert "| true + 1 % of size | as predicted | Ref - Ref | +25.0 [" in text
+    assert "| true + 1 % of size | as predicted | Ref: true - displaced poses | +25.0 [" in text
     written = precision_figure(rows, {"ref": "Ref"}, tmp_path / "precision")
     assert [p.suffix for p in written] == [".png", ".pdf"] and all(p.stat().st_size > 0 for p in written)
     with pytest.raises(ValueError, match="no oracle_predicted"):

@@ -93,7 +93,7 @@ rule diagnosis_oracle_offset:
         seed=config["seed"],
     shell:
         "assemblybench oracle-final-poses --dataset {params.dataset:q} --predictions {input.predictions:q} "
-        "--approach predicted --offset {wildcards.offset:q} --seed {params.seed} --out {output:q} --log {log:q}"
+        "--approach predicted --offset {wildcards.offset:q} --seed {params.seed:q} --out {output:q} --log {log:q}"
 
 
 rule diagnosis_back_out:

@@ -206,6 +206,12 @@ def _pct(value: float) -> str:
     return "n/a" if not np.isfinite(value) else f"{100 * value:.1f}"
 
 
+def _comparison(reference: str, other: str, labels: dict[str, str]) -> str:
+    if other.startswith(OFFSET_PREFIX):  # the same motion on the true and on the displaced poses
+        return f"{_label(reference, labels)}: true - displaced poses"
+    return f"{_label(reference, labels)} - {_label(other, labels)}"
+
+
 def _poses(final_poses: str, offset: float) -> str:
     return f"true + {100 * offset:g} % of size" if final_poses == "true, displaced" else final_poses
 
@@ -236,8 +242,7 @@ def diagnosis_markdown(rows: pd.DataFrame, comparisons: pd.DataFrame, labels: di
         paired = pd.DataFrame({
             "Final poses": [_poses(p, source_offset(o)) for p, o in zip(comparisons.final_poses, comparisons.other)],
             "Starts": comparisons.starts.str.replace("_", " "),
-            "Comparison": [f"{_label(r, labels)} - {_label(o, labels)}"
-                           for r, o in zip(comparisons.reference, comparisons.other)],
+            "Comparison": [_comparison(r, o, labels) for r, o in zip(comparisons.reference, comparisons.other)],
             f"sim PA difference (points) [{level:.0%} CI]": [
                 f"{100 * d:+.1f} [{100 * lo:+.1f}, {100 * hi:+.1f}]"
                 for d, lo, hi in zip(comparisons.sim_pa_diff, comparisons.sim_pa_diff_lo, comparisons.sim_pa_diff_hi)],
@@ -303,7 +308,7 @@ def precision_figure(rows: pd.DataFrame, labels: dict[str, str], path_stem: Path
     displaced = curve[curve.offset > 0]
     left = 0.5 * displaced.offset.min() if len(displaced) else 1e-3  # where the undisplaced poses are drawn
     x = 100 * curve.offset.where(curve.offset > 0, left)
-    fig, ax = plt.subplots(figsize=(5.6, 3.4))
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
     ax.plot(x, 100 * curve.sim_pa, "o-", color="tab:blue", label="sim PA")
     ax.plot(x, 100 * curve.n_sim_assembled / curve.n_assemblies, "s-", color="tab:green", label="sim SR")
     ax.plot(x, 100 * curve.pa, "k--", lw=1, label="static PA")
@@ -315,10 +320,11 @@ def precision_figure(rows: pd.DataFrame, labels: dict[str, str], path_stem: Path
     ticks = [100 * left, *(100 * displaced.offset)]
     ax.set_xticks(ticks, ["0", *[f"{t:g}" for t in 100 * displaced.offset]])
     ax.minorticks_off()
-    ax.set_xlabel("final poses displaced from the true ones (% of the assembly size)")
+    ax.set_xlim(0.7 * ticks[0], 1.6 * max(ticks[-1], *(100 * models.correct_offset_q50)))
+    ax.set_xlabel("true final poses displaced by (% of the assembly size)")
     ax.set_ylabel("% (GT order, validation)")
     ax.set_ylim(0, 105)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2)
     fig.tight_layout()
     return write_figure(fig, path_stem)
