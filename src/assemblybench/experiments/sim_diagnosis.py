@@ -320,7 +320,7 @@ def precision_figure(rows: pd.DataFrame, labels: dict[str, str], path_stem: Path
     ticks = [100 * left, *(100 * displaced.offset)]
     ax.set_xticks(ticks, ["0", *[f"{t:g}" for t in 100 * displaced.offset]])
     ax.minorticks_off()
-    ax.set_xlim(0.7 * ticks[0], 1.6 * max(ticks[-1], *(100 * models.correct_offset_q50)))
+    ax.set_xlim(0.7 * ticks[0], 1.6 * max([ticks[-1], *(100 * models.correct_offset_q50.to_numpy())]))
     ax.set_xlabel("true final poses displaced by (% of the assembly size)")
     ax.set_ylabel("% (GT order, validation)")
     ax.set_ylim(0, 105)
