@@ -4,13 +4,13 @@
 # simulated with its starts as predicted and backed out (back-out-starts) on all validation
 # assemblies, evaluated, and tabulated (sim-diagnosis-table). Beside them the precision curve:
 # the true final poses displaced by each of diagnosis.offsets with the first variant's approach,
-# starts as predicted. It reuses the `validation` target's predictions; no training. About 45
+# starts as predicted. It reuses the `validation` target's predictions; no training. About 50
 # minutes on 2 cores.
 
 DIAGNOSIS = config["diagnosis"]
 DIAGNOSIS_REFERENCE = DIAGNOSIS["variants"][0]
 DIAGNOSIS_SOURCES = [*DIAGNOSIS["variants"], "oracle_predicted", "oracle_heuristic"]  # each with both starts
-DIAGNOSIS_OFFSETS = {f"{r:g}": r for r in DIAGNOSIS["offsets"]}  # as in the source names (sim_diagnosis.offset_source)
+DIAGNOSIS_OFFSETS = [f"{r:g}" for r in DIAGNOSIS["offsets"]]  # as in the source names (sim_diagnosis.offset_source)
 DIAGNOSIS_OFFSET_SOURCES = [f"oracle_offset_{r}" for r in DIAGNOSIS_OFFSETS]  # starts as predicted only
 DIAGNOSIS_CASES = [f"{s}/{starts}" for s in DIAGNOSIS_SOURCES for starts in ("as_predicted", "backed_out")]
 DIAGNOSIS_CASES += [f"{s}/as_predicted" for s in DIAGNOSIS_OFFSET_SOURCES]
