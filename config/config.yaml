@@ -109,7 +109,7 @@ seeds:                # the main comparison over training seeds (`snakemake --co
 
 diagnosis:             # why simulated success lags static success, on the validation split (`snakemake --cores 2 diagnosis`), not in the default run
   variants: [assemblydyno, wo_trajectory, manualpa]   # the first is the reference; the oracle rows carry its approach onto the true final poses
-  offsets: [0.001, 0.003, 0.01, 0.03, 0.06]   # the precision curve: true final poses displaced by these shares of the size (the fits' clearances are 0.1-0.7 %; the models' correct parts are ~6 % off)
+  offsets: [0.001, 0.003, 0.01, 0.03, 0.06]   # the precision curve: true final poses displaced by these shares of the size, the first variant's motion and the heuristic's (the fits' clearances are 0.1-0.7 %; the models' correct parts are ~6 % off)
 
 report:
   qualitative_variant: assemblydyno

@@ -285,8 +285,8 @@ def test_the_diagnosis_target_plans_its_cases_and_names_an_unknown_variant(tmp_p
     done = _dry_run(tmp_path, "{}\n", "diagnosis")
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     # three models and two oracles, each with its starts as predicted and backed out
-    assert done.stdout.count("rule diagnosis_simulate:") == 15 and done.stdout.count("rule diagnosis_oracle:") == 2
-    assert done.stdout.count("rule diagnosis_oracle_offset:") == 5  # the precision curve's displaced true poses
+    assert done.stdout.count("rule diagnosis_simulate:") == 20 and done.stdout.count("rule diagnosis_oracle:") == 2
+    assert done.stdout.count("rule diagnosis_oracle_offset:") == 10  # the precision curve's displaced true poses, two motions
     assert "rule train_variant:" in done.stdout  # from a fresh folder it builds what the predictions need
     done = _dry_run(tmp_path, "diagnosis:\n  variants: [assemblydyno, not_a_variant]\n", "diagnosis")
     assert done.returncode != 0

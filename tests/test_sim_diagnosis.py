@@ -144,16 +144,22 @@ def test_displaced_true_poses_are_named_by_their_offset_and_compared_with_the_un
         source_offset("oracle_offset_wide")
     # the undisplaced oracle assembles both assemblies, displaced by 1 % only b
     cases = {"ref/as_predicted": reference_case(), "oracle_predicted/as_predicted": reference_case(),
-             "oracle_offset_0.01/as_predicted": other_case()}
+             "oracle_offset_0.01/as_predicted": other_case(), "oracle_heuristic_offset_0.01/as_predicted": other_case()}
     rows = diagnosis_rows(cases, SCALES)
     assert rows.set_index("source").offset.to_dict() == pytest.approx(
-        {"ref": np.nan, "oracle_predicted": 0.0, "oracle_offset_0.01": 0.01}, nan_ok=True)
+        {"ref": np.nan, "oracle_predicted": 0.0, "oracle_offset_0.01": 0.01, "oracle_heuristic_offset_0.01": 0.01},
+        nan_ok=True)
+    assert offset_source(0.01, "heuristic") == "oracle_heuristic_offset_0.01"
     pairs = comparison_rows(cases, "ref", n_resamples=200)
-    # the displaced case is paired with the undisplaced oracle, not with the model's own poses
-    assert pairs[["reference", "other"]].values.tolist() == [["oracle_predicted", "oracle_offset_0.01"]]
+    # the reference's motion on the displaced poses is paired with it on the true poses, not with the
+    # model's own poses; the heuristic's path on the displaced poses with the reference's motion on them
+    assert pairs[["reference", "other"]].values.tolist() == [["oracle_predicted", "oracle_offset_0.01"],
+                                                             ["oracle_offset_0.01", "oracle_heuristic_offset_0.01"]]
     text = diagnosis_markdown(rows, pairs, {"ref": "Ref", "reference": "Ref"}, 0.95)
     assert "| true + 1 % of size | Ref | as predicted |" in text
     assert "| true + 1 % of size | as predicted | Ref: true - displaced poses | +25.0 [" in text
+    assert "| true + 1 % of size | heuristic | as predicted |" in text
+    assert "| true + 1 % of size | as predicted | Ref - heuristic | +0.0 [" in text
     written = precision_figure(rows, {"ref": "Ref"}, tmp_path / "precision")
     assert [p.suffix for p in written] == [".png", ".pdf"] and all(p.stat().st_size > 0 for p in written)
     with pytest.raises(ValueError, match="no oracle_predicted"):

@@ -3,15 +3,16 @@
 # true one with the first variant's approach or the heuristic's (oracle-final-poses), each
 # simulated with its starts as predicted and backed out (back-out-starts) on all validation
 # assemblies, evaluated, and tabulated (sim-diagnosis-table). Beside them the precision curve:
-# the true final poses displaced by each of diagnosis.offsets with the first variant's approach,
-# starts as predicted. It reuses the `validation` target's predictions; no training. About 50
-# minutes on 2 cores.
+# the true final poses displaced by each of diagnosis.offsets with the first variant's approach
+# or the heuristic's path, starts as predicted. It reuses the `validation` target's predictions;
+# no training. About 70 minutes on 2 cores.
 
 DIAGNOSIS = config["diagnosis"]
 DIAGNOSIS_REFERENCE = DIAGNOSIS["variants"][0]
 DIAGNOSIS_SOURCES = [*DIAGNOSIS["variants"], "oracle_predicted", "oracle_heuristic"]  # each with both starts
 DIAGNOSIS_OFFSETS = [f"{r:g}" for r in DIAGNOSIS["offsets"]]  # as in the source names (sim_diagnosis.offset_source)
-DIAGNOSIS_OFFSET_SOURCES = [f"oracle_offset_{r}" for r in DIAGNOSIS_OFFSETS]  # starts as predicted only
+DIAGNOSIS_DISPLACED = ("oracle_offset", "oracle_heuristic_offset")  # the first variant's approach, the heuristic's
+DIAGNOSIS_OFFSET_SOURCES = [f"{d}_{r}" for d in DIAGNOSIS_DISPLACED for r in DIAGNOSIS_OFFSETS]  # starts as predicted only
 DIAGNOSIS_CASES = [f"{s}/{starts}" for s in DIAGNOSIS_SOURCES for starts in ("as_predicted", "backed_out")]
 DIAGNOSIS_CASES += [f"{s}/as_predicted" for s in DIAGNOSIS_OFFSET_SOURCES]
 # all validation assemblies simulated and scored
@@ -24,6 +25,7 @@ wildcard_constraints:
     starts="as_predicted|backed_out",
     approach="predicted|heuristic",
     offset="|".join(map(re.escape, DIAGNOSIS_OFFSETS)) or "(?!)",
+    displaced="|".join(DIAGNOSIS_DISPLACED),
 
 
 def diagnosis_problem():
@@ -82,18 +84,19 @@ rule diagnosis_oracle_offset:
         DATASET_TABLES,
         predictions=f"{RESULTS}/variants/{DIAGNOSIS_REFERENCE}/predictions_val.parquet",
     output:
-        f"{DIAGNOSIS_DIR}/oracle_offset_{{offset}}/as_predicted/predictions.parquet",
+        f"{DIAGNOSIS_DIR}/{{displaced}}_{{offset}}/as_predicted/predictions.parquet",
     log:
-        f"{LOGS}/diagnosis/oracle_offset_{{offset}}.log",
+        f"{LOGS}/diagnosis/{{displaced}}_{{offset}}.log",
     benchmark:
-        f"{BENCH}/diagnosis/oracle_offset_{{offset}}.tsv"
+        f"{BENCH}/diagnosis/{{displaced}}_{{offset}}.tsv"
     params:
         code=stage_digest("oracle-final-poses"),
         dataset=DATASET,
         seed=config["seed"],
+        approach=lambda wildcards: "heuristic" if wildcards.displaced == "oracle_heuristic_offset" else "predicted",
     shell:
         "assemblybench oracle-final-poses --dataset {params.dataset:q} --predictions {input.predictions:q} "
-        "--approach predicted --offset {wildcards.offset:q} --seed {params.seed:q} --out {output:q} --log {log:q}"
+        "--approach {params.approach:q} --offset {wildcards.offset:q} --seed {params.seed:q} --out {output:q} --log {log:q}"
 
 
 rule diagnosis_back_out:

@@ -373,7 +373,7 @@ properties:
     additionalProperties: false
     properties:
       variants: {type: array, items: {type: string}, minItems: 1, default: [assemblydyno, wo_trajectory, manualpa], description: "Learned variants simulated; the first is the reference the others are compared with, and the oracle with its approach carries its predicted motion."}
-      offsets: {type: array, items: {type: number, exclusiveMinimum: 0}, uniqueItems: true, default: [0.001, 0.003, 0.01, 0.03, 0.06], description: "The precision curve: every final pose after the base the true one displaced by each of these shares of the assembly's longest side in a seeded random direction, with the first variant's approach carried onto it, starts as predicted (figures/sim_precision.png)."}
+      offsets: {type: array, items: {type: number, exclusiveMinimum: 0}, uniqueItems: true, default: [0.001, 0.003, 0.01, 0.03, 0.06], description: "The precision curve: every final pose after the base the true one displaced by each of these shares of the assembly's longest side in a seeded random direction, with the first variant's approach carried onto it and with the heuristic's path from it, starts as predicted (figures/sim_precision.png)."}
 
   report:
     type: object

@@ -11,8 +11,9 @@ a variant's. A case is named ``<source>/<starts>``:
 
 A source ``oracle_offset_<r>`` is ``oracle_predicted`` with every final pose after the
 base displaced by r times the assembly size in a seeded random direction
-(``oracle-final-poses --offset``): the precision curve, how far from the true poses the
-simulator still accepts the reference's motion (``precision_figure``).
+(``oracle-final-poses --offset``), and ``oracle_heuristic_offset_<r>`` the heuristic's path
+from the same displaced poses: the precision curve, how far from the true poses the
+simulator still accepts each motion (``precision_figure``).
 
 Per case (``diagnosis_rows``): static PA, simulated PA and SR, the share of simulated starts
 inside placed parts, the starts the back-out moved, how far the statically correct parts'
@@ -41,11 +42,17 @@ from ..report.tables import to_markdown
 STARTS = ("as_predicted", "backed_out")
 ORACLE_SOURCES = ("oracle_predicted", "oracle_heuristic")  # oracle-final-poses --approach predicted / heuristic
 OFFSET_PREFIX = "oracle_offset_"  # + the offset: oracle_predicted with displaced final poses
+HEURISTIC_OFFSET_PREFIX = "oracle_heuristic_offset_"  # + the offset: oracle_heuristic with them
 
 
-def offset_source(offset: float) -> str:
-    """The source name of the true final poses displaced by `offset` (a share of the size)."""
-    return f"{OFFSET_PREFIX}{offset:g}"
+def offset_source(offset: float, approach: str = "predicted") -> str:
+    """The source name of the true final poses displaced by `offset` (a share of the size) with
+    the reference's motion (`approach` predicted) or the heuristic's path."""
+    return f"{HEURISTIC_OFFSET_PREFIX if approach == 'heuristic' else OFFSET_PREFIX}{offset:g}"
+
+
+def _displaced_prefix(source: str) -> str | None:
+    return next((p for p in (OFFSET_PREFIX, HEURISTIC_OFFSET_PREFIX) if source.startswith(p)), None)
 
 
 def source_offset(source: str) -> float:
@@ -53,12 +60,18 @@ def source_offset(source: str) -> float:
     the oracles, r for ``oracle_offset_<r>``, NaN for a model's own predictions."""
     if source in ORACLE_SOURCES:
         return 0.0
-    if source.startswith(OFFSET_PREFIX):
+    prefix = _displaced_prefix(source)
+    if prefix:
         try:
-            return float(source[len(OFFSET_PREFIX):])
+            return float(source[len(prefix):])
         except ValueError:
-            raise ValueError(f"source {source!r}: expected {OFFSET_PREFIX}<share of the size>") from None
+            raise ValueError(f"source {source!r}: expected {prefix}<share of the size>") from None
     return float("nan")
+
+
+def is_heuristic(source: str) -> bool:
+    """Whether a source commands the heuristic's path (from true or displaced final poses)."""
+    return source == "oracle_heuristic" or source.startswith(HEURISTIC_OFFSET_PREFIX)
 
 
 @dataclass(frozen=True)
@@ -165,13 +178,20 @@ def diagnosis_rows(cases: dict[str, Case], scales: pd.Series, offsets: dict[str,
 
 def comparison_rows(cases: dict[str, Case], reference: str, level: float = 0.95, n_resamples: int = 1000,
                     seed: int = 0) -> pd.DataFrame:
-    """The reference source (or, with true final poses, displaced or not, ``oracle_predicted``)
-    against every other source of the same starts: paired sim PA difference with its bootstrap
+    """The reference source against every other source of the same final poses and starts: with
+    true final poses ``oracle_predicted``, with displaced ones the reference's motion on them
+    against the heuristic's, and also ``oracle_predicted`` against the reference's motion on the
+    displaced poses. Paired sim PA difference with its bootstrap
     interval, the assemblies only one of the two assembled, and the sign test on those."""
     rows = []
     for name, case in cases.items():
         source, starts = split_case(name)
-        ref_source = "oracle_predicted" if np.isfinite(source_offset(source)) else reference
+        if source.startswith(HEURISTIC_OFFSET_PREFIX):  # against the reference's motion on the same poses
+            ref_source = offset_source(source_offset(source))
+        elif np.isfinite(source_offset(source)):
+            ref_source = "oracle_predicted"
+        else:
+            ref_source = reference
         ref_name = f"{ref_source}/{starts}"
         if source == ref_source or ref_name not in cases:
             continue
@@ -195,7 +215,7 @@ def read_case(metrics: str, rollouts: str, predictions: str, moves: str | None) 
 # ---------------------------------------------------------------- presentation
 
 def _label(source: str, labels: dict[str, str]) -> str:
-    if source == "oracle_heuristic":
+    if is_heuristic(source):
         return "heuristic"
     if source == "oracle_predicted" or source.startswith(OFFSET_PREFIX):
         return labels.get("reference", "reference")
@@ -301,17 +321,22 @@ def precision_figure(rows: pd.DataFrame, labels: dict[str, str], path_stem: Path
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    curve = rows[(rows.final_poses != "predicted") & (rows.source != "oracle_heuristic")
-                 & (rows.starts == "as_predicted")].sort_values("offset")
+    oracles = rows[(rows.final_poses != "predicted") & (rows.starts == "as_predicted")].sort_values("offset")
+    curve = oracles[~oracles.source.map(is_heuristic)]
     if curve.empty:
         raise ValueError("precision figure: no oracle_predicted or oracle_offset_* case with starts as predicted")
     displaced = curve[curve.offset > 0]
     left = 0.5 * displaced.offset.min() if len(displaced) else 1e-3  # where the undisplaced poses are drawn
-    x = 100 * curve.offset.where(curve.offset > 0, left)
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    ax.plot(x, 100 * curve.sim_pa, "o-", color="tab:blue", label="sim PA")
-    ax.plot(x, 100 * curve.n_sim_assembled / curve.n_assemblies, "s-", color="tab:green", label="sim SR")
-    ax.plot(x, 100 * curve.pa, "k--", lw=1, label="static PA")
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    reference = _label("oracle_predicted", labels)
+    for frame, style, name in ((curve, "-", reference), (oracles[oracles.source.map(is_heuristic)], "--", "heuristic")):
+        if frame.empty:
+            continue
+        x = 100 * frame.offset.where(frame.offset > 0, left)
+        ax.plot(x, 100 * frame.sim_pa, "o" + style, color="tab:blue", label=f"sim PA, {name}'s motion")
+        ax.plot(x, 100 * frame.n_sim_assembled / frame.n_assemblies, "s" + style, color="tab:green",
+                label=f"sim SR, {name}'s motion")
+    ax.plot(100 * curve.offset.where(curve.offset > 0, left), 100 * curve.pa, "k-.", lw=1, label="static PA")
     models = rows[(rows.final_poses == "predicted") & (rows.starts == "as_predicted")].dropna(subset=["correct_offset_q50"])
     for i, r in enumerate(models.itertuples()):
         ax.axvline(100 * r.correct_offset_q50, color=f"C{3 + i}", lw=1, ls=":",
