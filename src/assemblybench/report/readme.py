@@ -44,9 +44,9 @@ STUDY_FIGURES = {SEEDS: ("Training seeds", "Each training seed of the main varia
                              "Validation split, GT order: each source's simulated PA with its starts as predicted "
                              "and backed out (assembled count on each bar), its static PA dashed."),
                  PRECISION: ("Simulated success against the displacement of the true final poses",
-                             "Validation split, GT order: the reference's motion on the true final poses displaced "
-                             "by a share of the assembly size; dotted, each model's median offset of its "
-                             "statically correct parts.")}
+                             "Validation split, GT order: the reference's motion (solid) and the heuristic's path "
+                             "(dashed) on the true final poses displaced by a share of the assembly size; dotted, "
+                             "each model's median offset of its statically correct parts.")}
 SPLIT_ORDER = ("train", "val", "test")
 
 
