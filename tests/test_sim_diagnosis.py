@@ -135,7 +135,12 @@ def test_the_table_and_figure_show_each_case(tmp_path):
 
 def test_displaced_true_poses_are_named_by_their_offset_and_compared_with_the_undisplaced(tmp_path):
     from assemblybench.experiments.sim_diagnosis import (
-        diagnosis_markdown, final_poses_of, offset_source, precision_figure, source_offset)
+        diagnosis_markdown,
+        final_poses_of,
+        offset_source,
+        precision_figure,
+        source_offset,
+    )
     assert offset_source(0.003) == "oracle_offset_0.003" and source_offset("oracle_offset_0.003") == 0.003
     assert source_offset("oracle_predicted") == 0.0 and np.isnan(source_offset("ref"))
     assert [final_poses_of(s) for s in ("ref", "oracle_heuristic", "oracle_offset_0.01")] == [
