@@ -57,7 +57,8 @@ def _displaced_prefix(source: str) -> str | None:
 
 def source_offset(source: str) -> float:
     """The displacement of a source's final poses from the true ones (share of the size): 0 for
-    the oracles, r for ``oracle_offset_<r>``, NaN for a model's own predictions."""
+    the oracles, r for ``oracle_offset_<r>`` and ``oracle_heuristic_offset_<r>``, NaN for a
+    model's own predictions."""
     if source in ORACLE_SOURCES:
         return 0.0
     prefix = _displaced_prefix(source)
@@ -312,10 +313,11 @@ def diagnosis_figure(rows: pd.DataFrame, labels: dict[str, str], path_stem: Path
 
 
 def precision_figure(rows: pd.DataFrame, labels: dict[str, str], path_stem: Path) -> list[Path]:
-    """Simulated PA and SR of the reference's motion on the true final poses displaced by each
-    offset (log axis; undisplaced at the left edge), static PA dashed, and each model's median
-    offset of its statically correct parts (starts as predicted) as a vertical line. Writes
-    .png and .pdf."""
+    """Simulated PA and SR of the reference's motion (solid) and, where the rows have them, the
+    heuristic's path (dashed) on the true final poses displaced by each offset (log axis;
+    undisplaced at the left edge), static PA dash-dotted, and each model's median offset of its
+    statically correct parts (starts as predicted) as a dotted vertical line. Writes .png and
+    .pdf."""
     import matplotlib
 
     matplotlib.use("Agg")
