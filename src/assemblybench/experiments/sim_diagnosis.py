@@ -324,21 +324,21 @@ def precision_figure(rows: pd.DataFrame, labels: dict[str, str], path_stem: Path
     import matplotlib.pyplot as plt
 
     oracles = rows[(rows.final_poses != "predicted") & (rows.starts == "as_predicted")].sort_values("offset")
-    curve = oracles[~oracles.source.map(is_heuristic)]
+    heuristic = oracles.source.map(is_heuristic)
+    curve = oracles[~heuristic]
     if curve.empty:
         raise ValueError("precision figure: no oracle_predicted or oracle_offset_* case with starts as predicted")
     displaced = curve[curve.offset > 0]
     left = 0.5 * displaced.offset.min() if len(displaced) else 1e-3  # where the undisplaced poses are drawn
+    x = 100 * oracles.offset.where(oracles.offset > 0, left)  # % of the size, aligned with `oracles`
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
-    reference = _label("oracle_predicted", labels)
-    for frame, style, name in ((curve, "-", reference), (oracles[oracles.source.map(is_heuristic)], "--", "heuristic")):
+    for frame, style, name in ((curve, "-", _label("oracle_predicted", labels)), (oracles[heuristic], "--", "heuristic")):
         if frame.empty:
             continue
-        x = 100 * frame.offset.where(frame.offset > 0, left)
-        ax.plot(x, 100 * frame.sim_pa, "o" + style, color="tab:blue", label=f"sim PA, {name}'s motion")
-        ax.plot(x, 100 * frame.n_sim_assembled / frame.n_assemblies, "s" + style, color="tab:green",
+        ax.plot(x[frame.index], 100 * frame.sim_pa, "o" + style, color="tab:blue", label=f"sim PA, {name}'s motion")
+        ax.plot(x[frame.index], 100 * frame.n_sim_assembled / frame.n_assemblies, "s" + style, color="tab:green",
                 label=f"sim SR, {name}'s motion")
-    ax.plot(100 * curve.offset.where(curve.offset > 0, left), 100 * curve.pa, "k-.", lw=1, label="static PA")
+    ax.plot(x[curve.index], 100 * curve.pa, "k-.", lw=1, label="static PA")
     models = rows[(rows.final_poses == "predicted") & (rows.starts == "as_predicted")].dropna(subset=["correct_offset_q50"])
     for i, r in enumerate(models.itertuples()):
         ax.axvline(100 * r.correct_offset_q50, color=f"C{3 + i}", lw=1, ls=":",
