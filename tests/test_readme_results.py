@@ -46,7 +46,8 @@ def fake_run(root: Path, *, optional: bool = False) -> Path:
                                                                  "| assemblydyno | 74.3 | 6.1 |\n")
         pd.DataFrame({"n_train": [24, 48], "variant": "assemblydyno", "setting": "gt_order", "pa": [0.094, 0.111],
                       "sr": [0.0, 0.0], "scd": [0.0346, 0.0166], "pa_lo": [0.05, 0.07], "pa_hi": [0.12, 0.15],
-                      "pa_origin_identity": 0.143, "start_intersects": [0.8, 0.7]}).to_csv(results / "tables" / "data_scaling.csv", index=False)
+                      "pa_origin_identity": 0.143, "start_intersects": [0.8, 0.7], "final_error_q25": [0.07, 0.05],
+                      "final_error_q50": [0.15, 0.101], "final_error_q75": [0.3, 0.172]}).to_csv(results / "tables" / "data_scaling.csv", index=False)
         (results / "figures" / "data_scaling.png").write_bytes(b"png of scaling")
         (results / "tables" / "seeds.md").write_text("Training seeds, gt_order setting.\n\n| Model | seed | PA (%) |\n"
                                                      "|---|---|---|\n| assemblydyno | 1 | 41.2 |\n")
@@ -152,7 +153,7 @@ def test_optional_tables_and_figures_are_shown_when_the_run_has_them(repo):
     seeds = new[new.index("### Training seeds"):new.index("### Data scaling")]
     assert "| assemblydyno | 1 | 41.2 |" in seeds and "![Training seeds](docs/seeds.png)" in seeds
     scaling = new[new.index("### Data scaling"):]
-    assert "| 48 | assemblydyno | gt_order | 11.1 | [7.0, 15.0] | 0.0 | 16.60 | 70.0 | 14.3 |" in scaling
+    assert "| 48 | assemblydyno | gt_order | 11.1 | [7.0, 15.0] | 0.0 | 16.60 | 70.0 | 10.1 [5.0, 17.2] | 14.3 |" in scaling
     assert scaling.index("(docs/data_scaling.png)") < scaling.index("(docs/steps_pa_sr.png)")
     assert "(docs/dataset_stats.png)" in new
     assert (repo / "docs" / "data_scaling.png").read_bytes() == b"png of scaling"

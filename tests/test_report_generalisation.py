@@ -7,6 +7,7 @@ import pandas as pd
 import pytest
 
 from assemblybench.report.generalisation import (
+    final_position_error,
     fit_markdown,
     fit_table,
     scaling_figure,
@@ -85,3 +86,36 @@ def test_scaling_table_and_figure(tmp_path):
     table["start_intersects"] = [0.6, 0.55, 0.5]
     wide = scaling_figure(table, {"mean_pose": 0.2}, tmp_path / "figures" / "data_scaling_starts")[0]
     assert matplotlib.image.imread(wide).shape[1] > matplotlib.image.imread(files[0]).shape[1]
+    # with the final position error measured: a fourth panel
+    table["final_error_q50"] = [0.2, 0.15, 0.1]
+    for q in (25, 75):
+        table[f"final_error_q{q}"] = table.final_error_q50 * q / 50
+    wider = scaling_figure(table, {"mean_pose": 0.2}, tmp_path / "figures" / "data_scaling_error")[0]
+    assert matplotlib.image.imread(wider).shape[1] > matplotlib.image.imread(wide).shape[1]
+
+
+def frame_errors(variant, quartiles_by_k):
+    """The per-frame rows of the predicted translation error: {k: (q25, q50, q75)}."""
+    return pd.DataFrame([dict(variant=variant, setting="gt_order", metric=f"trans_err_pred_q{q}", value=v, assembly_id=None,
+                              part_id=None, step=None, k=k, category=None)
+                         for k, values in quartiles_by_k.items() for q, v in zip((25, 50, 75), values)])
+
+
+def test_final_position_error_is_the_last_frames_quartiles():
+    m = pd.concat([metrics("m", [0.5]), frame_errors("m", {0: (0.3, 0.4, 0.5), 1: (0.02, 0.05, 0.09)})])
+    assert final_position_error(m) == {"final_error_q25": 0.02, "final_error_q50": 0.05, "final_error_q75": 0.09}
+    assert all(math.isnan(v) for v in final_position_error(metrics("m", [0.5])).values())  # not written
+    assert all(math.isnan(v) for v in final_position_error(m, setting="standard").values())
+    table = scaling_table([(30, "m", m), (15, "m", metrics("m", [0.1]))], n_resamples=20)
+    assert table.final_error_q50.iloc[1] == 0.05 and math.isnan(table.final_error_q50.iloc[0])
+
+
+def test_pa_threshold_passes_a_translation_of_seven_percent():
+    """The docstring's bound: CD(x, x + d) <= 2 d^2, so PA's 0.01 passes any pure translation up to 7.1 % of the size."""
+    from assemblybench.metrics.chamfer import chamfer_distance
+
+    points = np.random.default_rng(0).uniform(-0.1, 0.1, (256, 3))
+    for d in (0.01, 0.03, 0.07):
+        cd = chamfer_distance(points, points + [d, 0, 0])
+        assert cd <= 2 * d * d + 1e-12
+    assert chamfer_distance(points, points + [0.0707, 0, 0]) <= 0.01

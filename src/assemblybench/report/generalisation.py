@@ -4,7 +4,8 @@
   training split beside the test split, with percentile-bootstrap intervals of
   PA over assemblies: how much of what a model fits carries over.
 * ``scaling_table``: the same metrics for models trained on nested subsets of one
-  training split (``train.n_train``), evaluated on the fixed test split.
+  training split (``train.n_train``), evaluated on the fixed test split, with the quartiles
+  of the final positions' error (how precise the poses are, beside PA's pass or fail).
 * ``split_table``: the same metrics of each variant on one split (the validation
   split, where the default's choices are made).
 
@@ -60,10 +61,24 @@ def fit_table(train: dict[str, pd.DataFrame], test: dict[str, pd.DataFrame], **k
     return pd.DataFrame(rows)
 
 
+def final_position_error(metrics: pd.DataFrame, setting: str = "gt_order") -> dict[str, float]:
+    """Quartiles over parts of the distance from each predicted final position to the true one, as a
+    share of the assembly's longest side (identical parts matched as for PA): the last frame's
+    ``trans_err_pred_q*`` rows. PA's threshold cannot tell 1 % from 7 % (a pure translation by d
+    has a chamfer distance of at most 2 d^2, under 0.01 up to d = 7.1 %), while the simulator needs
+    a part within a few percent of home to assemble; NaN where the rows are absent."""
+    m = metrics[(metrics.setting == setting) & metrics.k.notna() & metrics.assembly_id.isna()
+                & metrics.metric.str.startswith("trans_err_pred_q")]
+    last = dict(zip(m[m.k == m.k.max()].metric, m[m.k == m.k.max()].value)) if len(m) else {}
+    return {f"final_error_q{q}": float(last.get(f"trans_err_pred_q{q}", np.nan)) for q in (25, 50, 75)}
+
+
 def scaling_table(runs: list[tuple[int, str, pd.DataFrame]], **kw) -> pd.DataFrame:
     """``runs``: (n_train, variant, METRICS of its test predictions) -> the data_scaling table
-    (columns n_train, variant, setting, pa, sr, scd, pa_lo, pa_hi, n_assemblies, start_intersects)."""
-    rows = [{"n_train": n, "variant": v, "setting": "gt_order", **summarise(m, **kw)} for n, v, m in runs]
+    (columns n_train, variant, setting, pa, sr, scd, pa_lo, pa_hi, n_assemblies, start_intersects,
+    ..., final_error_q25, final_error_q50, final_error_q75)."""
+    rows = [{"n_train": n, "variant": v, "setting": "gt_order", **summarise(m, **kw), **final_position_error(m)}
+            for n, v, m in runs]
     return pd.DataFrame(rows).sort_values(["variant", "n_train"], ignore_index=True)
 
 
@@ -122,38 +137,52 @@ def split_markdown(table: pd.DataFrame, level: float = 0.95) -> str:
 
 def scaling_figure(table: pd.DataFrame, baselines: dict[str, float], path_stem: Path) -> list[Path]:
     """Test PA (with its interval) and SCD against the number of training assemblies, log x;
-    the sanity baselines' test PA as horizontal lines; where it was measured, a third panel with
-    the share of starts inside placed parts. Writes <stem>.png and .pdf."""
+    the sanity baselines' test PA as horizontal lines; where measured, a panel with the share of
+    starts inside placed parts and one with the final positions' error (median, interquartile
+    band, the seated tolerance as a line). Writes <stem>.png and .pdf."""
     import matplotlib
     import matplotlib.ticker
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    starts = "start_intersects" in table and table.start_intersects.notna().any()
-    fig, axes = plt.subplots(1, 3 if starts else 2, figsize=(13 if starts else 9, 3.4))
-    ax_pa, ax_scd = axes[0], axes[1]
+    from ..metrics.evaluation import SEATED_TOLERANCE
+
+    optional = {"starts": "start_intersects", "error": "final_error_q50"}  # a panel where its column was measured
+    panels = ["pa", "scd"] + [p for p, column in optional.items() if column in table and table[column].notna().any()]
+    fig, axes = plt.subplots(1, len(panels), figsize=(4 * len(panels) + 1, 3.4))
+    ax = dict(zip(panels, axes))
     for variant, rows in table.groupby("variant"):
         rows = rows.sort_values("n_train")
-        line = ax_pa.plot(rows.n_train, 100 * rows.pa, marker="o", label=variant)[0]
-        ax_pa.fill_between(rows.n_train, 100 * rows.pa_lo, 100 * rows.pa_hi, color=line.get_color(), alpha=0.15)
-        ax_scd.plot(rows.n_train, 1e3 * rows.scd, marker="o", label=variant, color=line.get_color())
-        if starts:
-            axes[2].plot(rows.n_train, 100 * rows.start_intersects, marker="o", label=variant, color=line.get_color())
+        line = ax["pa"].plot(rows.n_train, 100 * rows.pa, marker="o", label=variant)[0]
+        colour = line.get_color()
+        ax["pa"].fill_between(rows.n_train, 100 * rows.pa_lo, 100 * rows.pa_hi, color=colour, alpha=0.15)
+        ax["scd"].plot(rows.n_train, 1e3 * rows.scd, marker="o", label=variant, color=colour)
+        if "starts" in ax:
+            ax["starts"].plot(rows.n_train, 100 * rows.start_intersects, marker="o", label=variant, color=colour)
+        if "error" in ax:
+            ax["error"].plot(rows.n_train, 100 * rows.final_error_q50, marker="o", label=variant, color=colour)
+            ax["error"].fill_between(rows.n_train, 100 * rows.final_error_q25, 100 * rows.final_error_q75, color=colour,
+                                     alpha=0.15)
     for (name, pa), style in zip(sorted(baselines.items()), ("--", ":", "-.")):
-        ax_pa.axhline(100 * pa, color="grey", linestyle=style, label=f"{name} (no model)")
+        ax["pa"].axhline(100 * pa, color="grey", linestyle=style, label=f"{name} (no model)")
+    if "error" in ax:
+        ax["error"].axhline(100 * SEATED_TOLERANCE, color="grey", linestyle=":", label=f"seated tolerance ({100 * SEATED_TOLERANCE:g} %)")
+        ax["error"].set_ylim(bottom=0)
+        ax["error"].legend(fontsize=7)
     sizes = sorted(table.n_train.unique())
-    labels = ["test PA (%), GT order", "test SCD (1e-3), GT order", "starts inside placed parts (%)"]
-    for ax, label in zip(axes, labels):
-        ax.set_xscale("log")
-        ax.set_xticks(sizes, [str(n) for n in sizes])  # the sizes run, not powers of ten
-        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-        ax.set_xlabel("training assemblies")
-        ax.set_ylabel(label)
-        ax.grid(alpha=0.3)
-    if starts:
-        axes[2].set_ylim(0, 100)
-    ax_pa.legend(fontsize=7)
+    labels = {"pa": "test PA (%), GT order", "scd": "test SCD (1e-3), GT order", "starts": "starts inside placed parts (%)",
+              "error": "final position error (% of size), median, IQR"}
+    for name, axis in ax.items():
+        axis.set_xscale("log")
+        axis.set_xticks(sizes, [str(n) for n in sizes])  # the sizes run, not powers of ten
+        axis.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        axis.set_xlabel("training assemblies")
+        axis.set_ylabel(labels[name])
+        axis.grid(alpha=0.3)
+    if "starts" in ax:
+        ax["starts"].set_ylim(0, 100)
+    ax["pa"].legend(fontsize=7)
     fig.tight_layout()
     return write_figure(fig, path_stem)
 

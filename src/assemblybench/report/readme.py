@@ -157,7 +157,8 @@ def run_sentence(results: Path, name: str | None = None) -> str:
 
 
 def scaling_table(frame: pd.DataFrame) -> pd.DataFrame:
-    """tables/data_scaling.csv for people: PA / SR in %, SCD x 1e3, PA's interval and baselines where given."""
+    """tables/data_scaling.csv for people: PA / SR in %, SCD x 1e3, PA's interval, the final position
+    error's quartiles and the baselines where given."""
     def percent(values) -> list[str]:
         return [f"{100 * v:.1f}" if np.isfinite(v) else "-" for v in values]
 
@@ -171,6 +172,9 @@ def scaling_table(frame: pd.DataFrame) -> pd.DataFrame:
     out["SCD (1e-3)"] = [f"{1e3 * v:.2f}" for v in frame.scd]
     if "start_intersects" in frame and frame.start_intersects.notna().any():
         out["starts inside placed parts (%)"] = percent(frame.start_intersects)
+    if "final_error_q50" in frame and frame.final_error_q50.notna().any():
+        out["final position error, median [IQR] (% of size)"] = [
+            f"{m} [{lo}, {hi}]" for m, lo, hi in zip(*(percent(frame[f"final_error_q{q}"]) for q in (50, 25, 75)))]
     # pa_<baseline>: the no-model reference a row should beat
     for column in (c for c in frame.columns if c.startswith("pa_") and c not in ("pa_lo", "pa_hi")):
         out[f"{column[3:]} PA (%)"] = percent(frame[column])
