@@ -60,6 +60,13 @@ def test_fit_table_puts_train_beside_test():
     assert lines[0].endswith("| test starts inside placed parts (%) | train approach reach 50% (% of true) | "
                              "test approach reach 50% (% of true) |")
     assert lines[1] == "|---" * 11 + "|" and lines[2].endswith("| 50.0 | - | 74.0 | 73.0 |")
+    # and the final position error last, from the last frame's rows of each split's metrics
+    errors = {split: pd.concat([metrics("m", [1.0]), frame_errors("m", {0: (0.5, 0.5, 0.5), 5: (0.01, e, 0.2)})])
+              for split, e in (("train", 0.056), ("test", 0.102))}
+    table = fit_table({"m": errors["train"]}, {"m": errors["test"]}, n_resamples=20)
+    lines = fit_markdown(table).splitlines()
+    assert lines[0].endswith("| train final position error 50% (% of size) | test final position error 50% (% of size) |")
+    assert lines[2].endswith("| 5.6 | 10.2 |") and table.final_error_q25.tolist() == [0.01, 0.01]
 
 
 def test_split_table_has_one_row_per_variant():

@@ -24,41 +24,10 @@ from ..metrics.stats import bootstrap_interval
 
 SUMMARY = ("pa", "sr", "scd")
 # the fit table's optional column pairs: summarise's key, the column's name after "train" / "test"
-FIT_START_COLUMNS = (("start_intersects", "starts inside placed parts (%)"),
-                     ("start_intersects_approach", "predicted approach from the true pose inside (%)"),
-                     ("approach_reach", "approach reach 50% (% of true)"))
-
-
-def summarise(metrics: pd.DataFrame, setting: str = "gt_order", level: float = 0.95, n_resamples: int = 1000,
-              seed: int = 0) -> dict[str, float]:
-    """PA, SR, SCD of one METRICS table in `setting`, with a bootstrap interval of PA and the assembly count;
-    where measured (NaN otherwise) the share of starts inside placed parts (``metrics.start_clearance``),
-    the share of predicted approaches that, started from the true final pose, intersect the true assembly
-    (``start_intersects_approach``), and the median reach of the predicted approach (``approach_reach``)."""
-    m = metrics[metrics.setting == setting]
-    if m.empty:
-        raise ValueError(f"no {setting} rows in the metrics table")
-    agg = m[m.assembly_id.isna() & m.part_id.isna() & m.step.isna() & m.k.isna() & m.category.isna()]
-    values = dict(zip(agg.metric, agg.value))
-    missing = [k for k in SUMMARY if k not in values]
-    if missing:
-        raise ValueError(f"the metrics table has no aggregate {missing} rows")
-    per_assembly = m[m.assembly_id.notna() & m.part_id.isna() & m.step.isna() & (m.metric == "pa")].value.to_numpy()
-    lo, hi = bootstrap_interval(per_assembly, level, n_resamples, seed) if len(per_assembly) else (np.nan, np.nan)
-    return {**{k: float(values[k]) for k in SUMMARY}, "pa_lo": lo, "pa_hi": hi, "n_assemblies": len(per_assembly),
-            "start_intersects": float(values.get("start_intersects", np.nan)),
-            "start_intersects_approach": float(values.get("start_intersects_approach", np.nan)),
-            "approach_reach": float(values.get("approach_reach_q50", np.nan))}
-
-
-def fit_table(train: dict[str, pd.DataFrame], test: dict[str, pd.DataFrame], **kw) -> pd.DataFrame:
-    """One row per (variant, split): the GT-order metrics of `train[v]` and `test[v]` (METRICS tables)."""
-    rows = []
-    for variant in test:
-        for split, tables in (("train", train), ("test", test)):
-            if variant in tables:
-                rows.append({"variant": variant, "split": split, **summarise(tables[variant], **kw)})
-    return pd.DataFrame(rows)
+OPTIONAL_COLUMNS = (("start_intersects", "starts inside placed parts (%)"),
+                    ("start_intersects_approach", "predicted approach from the true pose inside (%)"),
+                    ("approach_reach", "approach reach 50% (% of true)"),
+                    ("final_error_q50", "final position error 50% (% of size)"))
 
 
 def final_position_error(metrics: pd.DataFrame, setting: str = "gt_order") -> dict[str, float]:
@@ -73,12 +42,44 @@ def final_position_error(metrics: pd.DataFrame, setting: str = "gt_order") -> di
     return {f"final_error_q{q}": float(last.get(f"trans_err_pred_q{q}", np.nan)) for q in (25, 50, 75)}
 
 
+def summarise(metrics: pd.DataFrame, setting: str = "gt_order", level: float = 0.95, n_resamples: int = 1000,
+              seed: int = 0) -> dict[str, float]:
+    """PA, SR, SCD of one METRICS table in `setting`, with a bootstrap interval of PA and the assembly count;
+    where measured (NaN otherwise) the share of starts inside placed parts (``metrics.start_clearance``),
+    the share of predicted approaches that, started from the true final pose, intersect the true assembly
+    (``start_intersects_approach``), the median reach of the predicted approach (``approach_reach``) and
+    the quartiles of the final positions' error (``final_position_error``)."""
+    m = metrics[metrics.setting == setting]
+    if m.empty:
+        raise ValueError(f"no {setting} rows in the metrics table")
+    agg = m[m.assembly_id.isna() & m.part_id.isna() & m.step.isna() & m.k.isna() & m.category.isna()]
+    values = dict(zip(agg.metric, agg.value))
+    missing = [k for k in SUMMARY if k not in values]
+    if missing:
+        raise ValueError(f"the metrics table has no aggregate {missing} rows")
+    per_assembly = m[m.assembly_id.notna() & m.part_id.isna() & m.step.isna() & (m.metric == "pa")].value.to_numpy()
+    lo, hi = bootstrap_interval(per_assembly, level, n_resamples, seed) if len(per_assembly) else (np.nan, np.nan)
+    return {**{k: float(values[k]) for k in SUMMARY}, "pa_lo": lo, "pa_hi": hi, "n_assemblies": len(per_assembly),
+            "start_intersects": float(values.get("start_intersects", np.nan)),
+            "start_intersects_approach": float(values.get("start_intersects_approach", np.nan)),
+            "approach_reach": float(values.get("approach_reach_q50", np.nan)), **final_position_error(metrics, setting)}
+
+
+def fit_table(train: dict[str, pd.DataFrame], test: dict[str, pd.DataFrame], **kw) -> pd.DataFrame:
+    """One row per (variant, split): the GT-order metrics of `train[v]` and `test[v]` (METRICS tables)."""
+    rows = []
+    for variant in test:
+        for split, tables in (("train", train), ("test", test)):
+            if variant in tables:
+                rows.append({"variant": variant, "split": split, **summarise(tables[variant], **kw)})
+    return pd.DataFrame(rows)
+
+
 def scaling_table(runs: list[tuple[int, str, pd.DataFrame]], **kw) -> pd.DataFrame:
     """``runs``: (n_train, variant, METRICS of its test predictions) -> the data_scaling table
     (columns n_train, variant, setting, pa, sr, scd, pa_lo, pa_hi, n_assemblies, start_intersects,
     ..., final_error_q25, final_error_q50, final_error_q75)."""
-    rows = [{"n_train": n, "variant": v, "setting": "gt_order", **summarise(m, **kw), **final_position_error(m)}
-            for n, v, m in runs]
+    rows = [{"n_train": n, "variant": v, "setting": "gt_order", **summarise(m, **kw)} for n, v, m in runs]
     return pd.DataFrame(rows).sort_values(["variant", "n_train"], ignore_index=True)
 
 
@@ -99,7 +100,7 @@ def _cell(r, key: str) -> str:
 
 
 def _measured(table: pd.DataFrame) -> list[tuple[str, str]]:
-    return [(key, name) for key, name in FIT_START_COLUMNS if key in table and table[key].notna().any()]
+    return [(key, name) for key, name in OPTIONAL_COLUMNS if key in table and table[key].notna().any()]
 
 
 def fit_markdown(table: pd.DataFrame, level: float = 0.95) -> str:

@@ -74,7 +74,9 @@ def run_fit_table(args) -> None:
         f"same share for the predicted motion (final to first pose) started from the true final pose among the true "
         f"assembly, so that only the approach can intersect. Approach reach: the median share of the true approach "
         f"(first to last position) that the predicted one covers along the true direction, over the parts that truly "
-        f"move.\n\n"
+        f"move. Final position error: the median distance of a part's predicted final position from its true one, "
+        f"as a share of the assembly's longest side (identical parts matched as for PA; PA passes every pure "
+        f"translation up to 7.1 %).\n\n"
         + fit_markdown(table, kw["level"]))
     log.info("fit vs generalisation: %d variants -> %s", table.variant.nunique(), args.out_md)
 
@@ -103,7 +105,7 @@ def run_validation_table(args) -> None:
     Path(args.out_md).write_text(
         f"Static metrics, GT-order setting, on the {n} assemblies of the validation split, where the default's "
         f"choices are made (the test split is not used to choose); PA with a {kw['level']:.0%} percentile-bootstrap "
-        f"interval over assemblies. The start and approach columns as in the fit table.\n\n"
+        f"interval over assemblies. The start, approach and final position error columns as in the fit table.\n\n"
         + split_markdown(table, kw["level"]))
     log.info("validation split: %d variants -> %s", len(table), args.out_md)
 
