@@ -140,7 +140,7 @@ def scaling_figure(table: pd.DataFrame, baselines: dict[str, float], path_stem: 
     """Test PA (with its interval) and SCD against the number of training assemblies, log x;
     the sanity baselines' test PA as horizontal lines; where measured, a panel with the share of
     starts inside placed parts and one with the final positions' error (median, interquartile
-    band, the seated tolerance as a line). Writes <stem>.png and .pdf."""
+    band, log y, the seated tolerance as a line). Writes <stem>.png and .pdf."""
     import matplotlib
     import matplotlib.ticker
 
@@ -169,11 +169,13 @@ def scaling_figure(table: pd.DataFrame, baselines: dict[str, float], path_stem: 
         ax["pa"].axhline(100 * pa, color="grey", linestyle=style, label=f"{name} (no model)")
     if "error" in ax:
         ax["error"].axhline(100 * SEATED_TOLERANCE, color="grey", linestyle=":", label=f"seated tolerance ({100 * SEATED_TOLERANCE:g} %)")
-        ax["error"].set_ylim(bottom=0)
+        ax["error"].set_yscale("log")  # the error falls by a factor per doubling of the data
+        ax["error"].set_yticks([1, 3, 10, 30], ["1", "3", "10", "30"])
+        ax["error"].yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax["error"].legend(fontsize=7)
     sizes = sorted(table.n_train.unique())
     labels = {"pa": "test PA (%), GT order", "scd": "test SCD (1e-3), GT order", "starts": "starts inside placed parts (%)",
-              "error": "final position error (% of size), median, IQR"}
+              "error": "final position error (% of size),\nmedian and interquartile band"}
     for name, axis in ax.items():
         axis.set_xscale("log")
         axis.set_xticks(sizes, [str(n) for n in sizes])  # the sizes run, not powers of ten
