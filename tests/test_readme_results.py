@@ -154,6 +154,7 @@ def test_optional_tables_and_figures_are_shown_when_the_run_has_them(repo):
     assert "| assemblydyno | 1 | 41.2 |" in seeds and "![Training seeds](docs/seeds.png)" in seeds
     scaling = new[new.index("### Data scaling"):]
     assert "| 48 | assemblydyno | gt_order | 11.1 | [7.0, 15.0] | 0.0 | 16.60 | 70.0 | 10.1 [5.0, 17.2] | 14.3 |" in scaling
+    assert "the same number of optimiser steps at every size (`scaling.steps`), static metrics on the test split" in scaling
     assert scaling.index("(docs/data_scaling.png)") < scaling.index("(docs/steps_pa_sr.png)")
     assert "(docs/dataset_stats.png)" in new
     assert (repo / "docs" / "data_scaling.png").read_bytes() == b"png of scaling"

@@ -46,7 +46,11 @@ STUDY_FIGURES = {SEEDS: ("Training seeds", "Each training seed of the main varia
                  PRECISION: ("Simulated success against the displacement of the true final poses",
                              "Validation split, GT order: the reference's motion (solid) and the heuristic's path "
                              "(dashed) on the true final poses displaced by a share of the assembly size; dotted, "
-                             "each model's median offset of its statically correct parts.")}
+                             "each model's median offset of its statically correct parts."),
+                 SCALING: ("Data scaling", "Test split, GT order, against the number of training assemblies (log "
+                           "axis): static PA with its interval and the sanity baselines, SCD, the share of starts "
+                           "inside placed parts and, on a log axis, the final positions' median error with its "
+                           "interquartile band, the seated tolerance dotted.")}
 SPLIT_ORDER = ("train", "val", "test")
 
 
@@ -136,7 +140,9 @@ def results_block(results: Path, links: dict[str, str], name: str | None = None,
     if scaling_csv.exists() or SCALING in links:
         parts.append("### Data scaling")
         if scaling_csv.exists():
-            parts.append(to_markdown(scaling_table(pd.read_csv(scaling_csv))).rstrip())
+            frame = pd.read_csv(scaling_csv)
+            parts.append(to_markdown(scaling_table(frame)).rstrip())
+            parts.append(scaling_caption(frame))
         if SCALING in links:
             parts.append(_figure(SCALING, links[SCALING]))
     parts += [_figure(f, links[f]) for f in README_FIGURES if f in links]
@@ -154,6 +160,15 @@ def run_sentence(results: Path, name: str | None = None) -> str:
     splits = ", ".join(f"{counts[s]} {s}" for s in order)
     return (f"The `{name or results.name}` config's run (`{_shown(results)}`): "
             f"{len(assemblies)} assemblies ({splits}).")
+
+
+def scaling_caption(frame: pd.DataFrame) -> str:
+    """What the data-scaling rows are over: the test assemblies, the nested training subsets, the steps."""
+    tested = f"the {int(frame.n_assemblies.max())} test assemblies" if "n_assemblies" in frame else "the test split"
+    return (f"The `scaling` target: models trained on nested subsets of the training split, the same number of "
+            f"optimiser steps at every size (`scaling.steps`), static metrics on {tested} in the GT-order setting; "
+            f"PA's interval is a 95 % percentile bootstrap over assemblies. Final position error: the distance of "
+            f"each part's predicted final position from its true one as a share of the assembly's longest side.")
 
 
 def scaling_table(frame: pd.DataFrame) -> pd.DataFrame:
