@@ -180,6 +180,33 @@ def test_page_has_every_table_and_figure(tmp_path):
     assert links.index("pages/c.html") < links.index("pages/a.html") and "pages/b.html" not in links  # preferred first, then by id, 2 only
 
 
+def test_page_shows_the_data_scaling_study_when_the_run_has_it(tmp_path):
+    """The scaling target's table (in % for people) and figure join the page; without them the page is as before."""
+    from PIL import Image
+
+    from assemblybench.report.build import write_report_page
+
+    tables, figs = tmp_path / "tables", tmp_path / "figures"
+    for d in (tables, figs):
+        d.mkdir(parents=True)
+    for stem in TABLES:
+        pd.DataFrame({"Model": ["m"], "PA (%)": ["1.00"]}).to_csv(tables / f"{stem}.csv", index=False)
+    for stem in FIGURES:
+        Image.new("RGB", (4, 4), "red").save(figs / f"{stem}.png")
+    before = write_report_page(tables, figs, tmp_path / "before.html").read_text()
+    assert "Data scaling" not in before
+    pd.DataFrame({"n_train": [30, 60], "variant": "assemblydyno", "setting": "gt_order", "pa": [0.11, 0.185], "sr": 0.0,
+                  "scd": [0.0194, 0.0169], "pa_lo": [0.064, 0.126], "pa_hi": [0.159, 0.25], "n_assemblies": 60,
+                  "final_error_q25": [0.122, 0.104], "final_error_q50": [0.236, 0.219], "final_error_q75": [0.361, 0.341]}
+                 ).to_csv(tables / "data_scaling.csv", index=False)
+    Image.new("RGB", (4, 4), "blue").save(figs / "data_scaling.png")
+    html = write_report_page(tables, figs, tmp_path / "after.html").read_text()
+    assert html.count("<table") == before.count("<table") + 1
+    assert html.count("data:image/png;base64,") == before.count("data:image/png;base64,") + 1
+    assert ">Data scaling</h2>" in html and "on the 60 test assemblies" in html
+    assert "<td>18.5</td>" in html and "21.9 [10.4, 34.1]" in html  # shares shown in %
+
+
 def test_report_calls_out_models_that_do_not_beat_the_sanity_baselines(tmp_path):
     """The shared results folder plus both sanity baselines: rows in the main table, marks, and the page's note."""
     from PIL import Image

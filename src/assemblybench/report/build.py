@@ -20,6 +20,7 @@ from ..io.dataset import Dataset
 from . import figures
 from . import paper_numbers as paper
 from . import result_tables as rt
+from .generalisation import scaling_caption, scaling_display
 from .names import EXTRA_FIGURES, EXTRA_TABLES, FIGURES, TABLES
 from .page import Section, report_page, write_page
 from .results import load_metrics
@@ -198,7 +199,8 @@ def _read_csv_table(path: Path) -> pd.DataFrame | None:
 def write_report_page(tables_dir: str | Path, figures_dir: str | Path, page: str | Path, manuals_dir: str | Path | None = None,
                       preferred_manuals: list[str] | None = None, n_manuals: int = 5, title: str = "AssemblyBench results",
                       viewers: list[dict] | None = None) -> Path:
-    """The HTML page with every table of ``TABLES`` and figure of ``FIGURES`` (and the dataset statistics when present);
+    """The HTML page with every table of ``TABLES`` and figure of ``FIGURES`` (and the dataset statistics and the
+    data-scaling study when present);
     `viewers`: the 3D viewer pages to link (``viewer_index.viewer_links``), None when they were not built."""
     tables_dir, figures_dir, page = Path(tables_dir), Path(figures_dir), Path(page)
     sections = []
@@ -217,6 +219,12 @@ def write_report_page(tables_dir: str | Path, figures_dir: str | Path, page: str
             raise FileNotFoundError(f"{png}: figure missing; run `assemblybench report --only figures` first")
         if png.exists():
             sections.append(Section(f"Figure: {head}", caption, figure=png))
+    # the data-scaling study (target `scaling`, not in the default run): shown when the run has it
+    scaling_csv, scaling_png = tables_dir / "data_scaling.csv", figures_dir / "data_scaling.png"
+    if scaling_csv.exists():
+        frame = pd.read_csv(scaling_csv)
+        sections.append(Section("Data scaling", scaling_caption(frame), table=scaling_display(frame),
+                                figure=scaling_png if scaling_png.exists() else None))
     links = manual_links(Path(manuals_dir) if manuals_dir else None, page.parent, preferred_manuals or [], n_manuals)
     intro = ("Every number of the paper's experiments and appendix, ours beside the paper's (in parentheses). "
              "Chamfer distances in 1e-3 normalised units, PA / SR in %.")

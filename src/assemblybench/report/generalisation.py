@@ -5,7 +5,8 @@
   PA over assemblies: how much of what a model fits carries over.
 * ``scaling_table``: the same metrics for models trained on nested subsets of one
   training split (``train.n_train``), evaluated on the fixed test split, with the quartiles
-  of the final positions' error (how precise the poses are, beside PA's pass or fail).
+  of the final positions' error (how precise the poses are, beside PA's pass or fail);
+  ``scaling_display`` and ``scaling_caption`` show it to people (the README, the report page).
 * ``split_table``: the same metrics of each variant on one split (the validation
   split, where the default's choices are made).
 
@@ -134,6 +135,40 @@ def split_markdown(table: pd.DataFrame, level: float = 0.95) -> str:
     for r in table.itertuples():
         lines.append(f"| {r.variant} |" + "".join(f" {_cell(r, k)} |" for k in keys))
     return "\n".join(lines) + "\n"
+
+
+def scaling_caption(frame: pd.DataFrame) -> str:
+    """What the data-scaling rows are over: the test assemblies, the nested training subsets, the steps."""
+    tested = f"the {int(frame.n_assemblies.max())} test assemblies" if "n_assemblies" in frame else "the test split"
+    return (f"The `scaling` target: models trained on nested subsets of the training split, the same number of "
+            f"optimiser steps at every size (`scaling.steps`), static metrics on {tested} in the GT-order setting; "
+            f"PA's interval is a 95 % percentile bootstrap over assemblies. Final position error: the distance of "
+            f"each part's predicted final position from its true one as a share of the assembly's longest side.")
+
+
+def scaling_display(frame: pd.DataFrame) -> pd.DataFrame:
+    """tables/data_scaling.csv for people: PA / SR in %, SCD x 1e3, PA's interval, the final position
+    error's quartiles and the baselines where given."""
+    def percent(values) -> list[str]:
+        return [f"{100 * v:.1f}" if np.isfinite(v) else "-" for v in values]
+
+    out = pd.DataFrame({"training assemblies": frame.n_train, "Model": frame.variant})
+    if "setting" in frame:
+        out["Setting"] = frame.setting
+    out["PA (%)"] = percent(frame.pa)
+    if {"pa_lo", "pa_hi"} <= set(frame.columns):
+        out["PA 95 % CI"] = [f"[{lo}, {hi}]" for lo, hi in zip(percent(frame.pa_lo), percent(frame.pa_hi))]
+    out["SR (%)"] = percent(frame.sr)
+    out["SCD (1e-3)"] = [f"{1e3 * v:.2f}" for v in frame.scd]
+    if "start_intersects" in frame and frame.start_intersects.notna().any():
+        out["starts inside placed parts (%)"] = percent(frame.start_intersects)
+    if "final_error_q50" in frame and frame.final_error_q50.notna().any():
+        out["final position error, median [IQR] (% of size)"] = [
+            f"{m} [{lo}, {hi}]" for m, lo, hi in zip(*(percent(frame[f"final_error_q{q}"]) for q in (50, 25, 75)))]
+    # pa_<baseline>: the no-model reference a row should beat
+    for column in (c for c in frame.columns if c.startswith("pa_") and c not in ("pa_lo", "pa_hi")):
+        out[f"{column[3:]} PA (%)"] = percent(frame[column])
+    return out
 
 
 def scaling_figure(table: pd.DataFrame, baselines: dict[str, float], path_stem: Path) -> list[Path]:

@@ -22,11 +22,11 @@ import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from ..io import schema
 from .build import EXTRA_FIGURES, FIGURES, TABLES
+from .generalisation import scaling_caption, scaling_display
 from .result_tables import sim_subset_note
 from .rule_times import rule_times
 from .tables import to_markdown
@@ -141,7 +141,7 @@ def results_block(results: Path, links: dict[str, str], name: str | None = None,
         parts.append("### Data scaling")
         if scaling_csv.exists():
             frame = pd.read_csv(scaling_csv)
-            parts.append(to_markdown(scaling_table(frame)).rstrip())
+            parts.append(to_markdown(scaling_display(frame)).rstrip())
             parts.append(scaling_caption(frame))
         if SCALING in links:
             parts.append(_figure(SCALING, links[SCALING]))
@@ -160,40 +160,6 @@ def run_sentence(results: Path, name: str | None = None) -> str:
     splits = ", ".join(f"{counts[s]} {s}" for s in order)
     return (f"The `{name or results.name}` config's run (`{_shown(results)}`): "
             f"{len(assemblies)} assemblies ({splits}).")
-
-
-def scaling_caption(frame: pd.DataFrame) -> str:
-    """What the data-scaling rows are over: the test assemblies, the nested training subsets, the steps."""
-    tested = f"the {int(frame.n_assemblies.max())} test assemblies" if "n_assemblies" in frame else "the test split"
-    return (f"The `scaling` target: models trained on nested subsets of the training split, the same number of "
-            f"optimiser steps at every size (`scaling.steps`), static metrics on {tested} in the GT-order setting; "
-            f"PA's interval is a 95 % percentile bootstrap over assemblies. Final position error: the distance of "
-            f"each part's predicted final position from its true one as a share of the assembly's longest side.")
-
-
-def scaling_table(frame: pd.DataFrame) -> pd.DataFrame:
-    """tables/data_scaling.csv for people: PA / SR in %, SCD x 1e3, PA's interval, the final position
-    error's quartiles and the baselines where given."""
-    def percent(values) -> list[str]:
-        return [f"{100 * v:.1f}" if np.isfinite(v) else "-" for v in values]
-
-    out = pd.DataFrame({"training assemblies": frame.n_train, "Model": frame.variant})
-    if "setting" in frame:
-        out["Setting"] = frame.setting
-    out["PA (%)"] = percent(frame.pa)
-    if {"pa_lo", "pa_hi"} <= set(frame.columns):
-        out["PA 95 % CI"] = [f"[{lo}, {hi}]" for lo, hi in zip(percent(frame.pa_lo), percent(frame.pa_hi))]
-    out["SR (%)"] = percent(frame.sr)
-    out["SCD (1e-3)"] = [f"{1e3 * v:.2f}" for v in frame.scd]
-    if "start_intersects" in frame and frame.start_intersects.notna().any():
-        out["starts inside placed parts (%)"] = percent(frame.start_intersects)
-    if "final_error_q50" in frame and frame.final_error_q50.notna().any():
-        out["final position error, median [IQR] (% of size)"] = [
-            f"{m} [{lo}, {hi}]" for m, lo, hi in zip(*(percent(frame[f"final_error_q{q}"]) for q in (50, 25, 75)))]
-    # pa_<baseline>: the no-model reference a row should beat
-    for column in (c for c in frame.columns if c.startswith("pa_") and c not in ("pa_lo", "pa_hi")):
-        out[f"{column[3:]} PA (%)"] = percent(frame[column])
-    return out
 
 
 def _table(path: Path, stem: str, title: str | None = None) -> str:
