@@ -24,7 +24,8 @@ import pandas as pd
 from ..metrics.stats import bootstrap_interval
 
 SUMMARY = ("pa", "sr", "scd")
-# the fit table's optional column pairs: summarise's key, the column's name after "train" / "test"
+# the fit and validation tables' optional columns, shown once measured: summarise's key, the column's name
+# (after "train" / "test" in the fit table)
 OPTIONAL_COLUMNS = (("start_intersects", "starts inside placed parts (%)"),
                     ("start_intersects_approach", "predicted approach from the true pose inside (%)"),
                     ("approach_reach", "approach reach 50% (% of true)"),
