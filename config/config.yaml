@@ -134,7 +134,7 @@ features:
   pca_channels: 128     # paper: the encoder's tokens as they are (1280 here); their 128 leading principal components on the training split keep 92 % of the variance, train 20 % faster, AssemblyDyno validation PA 50.9 / 49.3 % (seeds 0 / 1) against 48.3 / 53.9 % (README)
 
 model:
-  dim: 64
+  dim: 64               # paper: 768; 128 gave AssemblyDyno +4.0 points of validation PA over seeds 0-2 at 1.65x the time of a training, which the hour has no room for (README)
   heads: 4
   order_layers: 1
   part_layers: 2
