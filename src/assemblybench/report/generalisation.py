@@ -40,7 +40,8 @@ def final_position_error(metrics: pd.DataFrame, setting: str = "gt_order") -> di
     a part within a few percent of home to assemble; NaN where the rows are absent."""
     m = metrics[(metrics.setting == setting) & metrics.k.notna() & metrics.assembly_id.isna()
                 & metrics.metric.str.startswith("trans_err_pred_q")]
-    last = dict(zip(m[m.k == m.k.max()].metric, m[m.k == m.k.max()].value)) if len(m) else {}
+    last_frame = m[m.k == m.k.max()]
+    last = dict(zip(last_frame.metric, last_frame.value))
     return {f"final_error_q{q}": float(last.get(f"trans_err_pred_q{q}", np.nan)) for q in (25, 50, 75)}
 
 
@@ -151,7 +152,7 @@ def scaling_display(frame: pd.DataFrame) -> pd.DataFrame:
     """tables/data_scaling.csv for people: PA / SR in %, SCD x 1e3, PA's interval, the final position
     error's quartiles and the baselines where given."""
     def percent(values) -> list[str]:
-        return [f"{100 * v:.1f}" if np.isfinite(v) else "-" for v in values]
+        return [percent_cell(v) for v in values]
 
     out = pd.DataFrame({"training assemblies": frame.n_train, "Model": frame.variant})
     if "setting" in frame:
@@ -165,7 +166,7 @@ def scaling_display(frame: pd.DataFrame) -> pd.DataFrame:
         out["starts inside placed parts (%)"] = percent(frame.start_intersects)
     if "final_error_q50" in frame and frame.final_error_q50.notna().any():
         out["final position error, median [IQR] (% of size)"] = [
-            f"{m} [{lo}, {hi}]" for m, lo, hi in zip(*(percent(frame[f"final_error_q{q}"]) for q in (50, 25, 75)))]
+            percent_cell(m, lo, hi) for m, lo, hi in zip(*(frame[f"final_error_q{q}"] for q in (50, 25, 75)))]
     # pa_<baseline>: the no-model reference a row should beat
     for column in (c for c in frame.columns if c.startswith("pa_") and c not in ("pa_lo", "pa_hi")):
         out[f"{column[3:]} PA (%)"] = percent(frame[column])
