@@ -38,6 +38,10 @@ WIDTHS = {
     "d768_e200_lr2e-4": {**PAPER_WIDTH, "epochs": 200, "lr": 2e-4},
     "d256_e150_lr3e-4": {"dim": 256, "heads": 8, "epochs": 150, "lr": 3e-4},
     "d768_e150_lr2e-4": {**PAPER_WIDTH, "epochs": 150, "lr": 2e-4},
+    # batches of 32: a quarter of the steps an epoch, so four times the epochs in a call
+    "d64_b32_e400": {"epochs": 400, "batch_size": 32},
+    "d256_b32_e400_lr6e-4": {"dim": 256, "heads": 8, "epochs": 400, "batch_size": 32, "lr": 6e-4},
+    "d768_b32_e400_lr4e-4": {**PAPER_WIDTH, "epochs": 400, "batch_size": 32, "lr": 4e-4},
 }
 DEFAULT_NAMES = ["d64_e100", "d256_e150_lr3e-4", "d768_e150_lr2e-4"]
 MODEL_KEYS = {"dim", "heads", "pointnet_channels"}
@@ -200,13 +204,13 @@ def figure(folder: Path, out: Path) -> None:
     fig, ax = plt.subplots(figsize=(6.5, 3.6))
     for (name, g), color in zip(curves.groupby("config", sort=False), ("tab:gray", "tab:blue", "tab:red", "tab:green")):
         changes = WIDTHS[name]
-        label = f"width {changes.get('dim', 64)}, lr {changes.get('lr', 1e-3):g}"
+        label = f"width {changes.get('dim', 64)}, batch {changes.get('batch_size', 8)}, lr {changes.get('lr', 1e-3):g}"
         for component, style in (("val_total", "-"), ("total", "--")):
             c = g[g.component == component].sort_values("epoch")
             ax.plot(c.epoch + 1, c.value, color=color, ls=style, lw=1.5 if style == "-" else 1,
                     label=label if style == "-" else None)
     ax.set_yscale("log")
-    ax.set_ylim(0.35, 3)
+    ax.set_ylim(0.2, 3)
     ax.set_xlabel("epoch")
     ax.set_ylabel("total loss")
     handles, labels = ax.get_legend_handles_labels()
