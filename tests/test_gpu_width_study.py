@@ -1,0 +1,61 @@
+"""scripts/gpu_width_study.py: every width it names is a valid configuration of the project, and a
+training stopped at the deadline gives the model of its best epoch so far, as a finished one does."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from assemblybench.models.config import ModelConfig, TrainConfig, load_variant
+from assemblybench.models.data import Sample, collate
+from assemblybench.training.loop import fit
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "scripts"))
+import gpu_width_study  # noqa: E402
+
+
+def test_every_width_is_a_valid_configuration_with_its_changes():
+    assert set(gpu_width_study.DEFAULT_NAMES) <= set(gpu_width_study.WIDTHS)
+    for name, changes in gpu_width_study.WIDTHS.items():
+        model, train = gpu_width_study.configs(name, "cpu")
+        assert model.dim == changes.get("dim", 64) and model.heads == changes.get("heads", 4)
+        assert train.epochs == changes["epochs"] and train.lr == changes.get("lr", 1e-3)
+        assert train.batch_size == changes.get("batch_size", 8) and train.seed == 0 and train.device == "cpu"
+
+
+def _sample(i: int, n: int) -> Sample:
+    g = torch.Generator().manual_seed(i)
+    traj = torch.zeros(n, 3, 7)
+    traj[..., 0] = 1
+    traj[..., 4:] = torch.randn(n, 1, 3, generator=g) * 0.3
+    return Sample(f"a{i}", [f"p{j}" for j in range(n)], torch.randn(n, 16, 3, generator=g) * 0.1, traj,
+                  torch.arange(n), torch.randn(n, 4, 8, generator=g).half(), torch.randn(n, 6, generator=g),
+                  torch.ones(n, dtype=torch.bool), np.zeros(3), 1.0)
+
+
+@pytest.fixture
+def one_thread():
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)  # tiny tensors
+    yield
+    torch.set_num_threads(before)
+
+
+def test_a_stopped_training_keeps_its_best_epoch_like_a_finished_one(tmp_path, one_thread):
+    train, val = [_sample(i, 3 + i % 2) for i in range(6)], [_sample(90 + i, 3) for i in range(2)]
+    model_cfg = ModelConfig(dim=16, heads=2, part_layers=1, time_layers=1, pointnet_channels=[16, 32])
+    train_cfg = TrainConfig(epochs=4, batch_size=3, lr=3e-3, n_points=16, loss_points=8, device="cpu", seed=0)
+    variant = load_variant(str(REPO / "config" / "variants.tsv"), "assemblydyno")
+    folder = tmp_path / "run"
+    fit("trajectory", variant, model_cfg, train_cfg, train, val, folder)
+
+    finished, kept, done = gpu_width_study.kept_model(folder, "cpu")
+    (folder / "trajectory.pt").unlink()  # as if the deadline had come after the last epoch
+    stopped, kept_stopped, done_stopped = gpu_width_study.kept_model(folder, "cpu")
+    assert done and not done_stopped and kept == kept_stopped
+    batch = collate(val)
+    with torch.no_grad():
+        assert torch.equal(finished(batch), stopped(batch))
