@@ -8,7 +8,8 @@ poses and the evaluate stage's metrics, on the validation split and the fit tabl
                                 DEFAULT_NAMES if none): one training per name at once (seed 0, GT order, the
                                 epoch of lowest validation loss kept, as in the workflow); at DEADLINE_S the
                                 ones still running stop and their best epoch so far is kept; writes
-                                DIR/predictions.parquet (both splits), DIR/curves.parquet, DIR/report.json
+                                DIR/predictions.parquet (both splits), DIR/curves.parquet, DIR/report.json;
+                                the checkpoints stay in /tmp/gpu_width_study, where a rerun resumes them
   evaluate DIR RESULTS          here: the project's evaluate stage on those predictions; DIR/summary.csv
   figure DIR OUT.png            the trainings' total loss by epoch, training and validation split
 
