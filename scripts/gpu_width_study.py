@@ -9,7 +9,8 @@ poses and the evaluate stage's metrics, on the validation split and the fit tabl
                                 epoch of lowest validation loss kept, as in the workflow); at DEADLINE_S the
                                 ones still running stop and their best epoch so far is kept; writes
                                 DIR/predictions.parquet (both splits), DIR/curves.parquet, DIR/report.json;
-                                the checkpoints stay in /tmp/gpu_width_study, where a rerun resumes them
+                                the checkpoints stay in the temp folder's gpu_width_study/, where a rerun
+                                resumes them
   evaluate DIR RESULTS          here: the project's evaluate stage on those predictions; DIR/summary.csv
   figure DIR OUT.png            the trainings' total loss by epoch, training and validation split
 
@@ -22,6 +23,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -117,7 +119,7 @@ def train(samples: Path, deadline_s: float, out: Path, device: str = "cuda", nam
 
     from assemblybench.models.predict import predict_poses, prediction_rows
 
-    work = Path("/tmp/gpu_width_study")
+    work = Path(tempfile.gettempdir()) / "gpu_width_study"
     work.mkdir(parents=True, exist_ok=True)
     out.mkdir(parents=True, exist_ok=True)
     names = names or DEFAULT_NAMES
