@@ -94,22 +94,21 @@ def train_one(samples: Path, name: str, work: Path, device: str) -> None:
 
 
 def kept_model(folder: Path, device: str):
-    """The finished training's model, or a stopped one's best epoch so far (its last checkpoint keeps it)."""
-    import torch
+    """The finished training's model, or a stopped one's best epoch so far (its last checkpoint keeps it);
+    with whether it finished and the last checkpoint (its curve and epoch)."""
+    from assemblybench.models.checkpoint import build_model, load_checkpoint
 
-    from assemblybench.models.checkpoint import build_model
-
-    final, last = folder / "trajectory.pt", folder / "trajectory_last.pt"
+    last = load_checkpoint(folder / "trajectory_last.pt", map_location=device)
+    final = folder / "trajectory.pt"
     if final.exists():
-        ck = torch.load(final, weights_only=False, map_location=device)
-        state, kept, finished = ck["model_state"], ck["selected_epoch"], True
+        chosen = load_checkpoint(final, map_location=device)
+        state, kept = chosen["model_state"], chosen["selected_epoch"]
     else:
-        ck = torch.load(last, weights_only=False, map_location=device)
-        best = ck.get("best") or {"model_state": ck["model_state"], "epoch": ck["epoch"]}
-        state, kept, finished = best["model_state"], best["epoch"], False
-    model = build_model(ck["spec"]).to(device).eval()
+        best = last.get("best") or {"model_state": last["model_state"], "epoch": last["epoch"]}
+        state, kept = best["model_state"], best["epoch"]
+    model = build_model(last["spec"]).to(device).eval()
     model.load_state_dict(state)
-    return model, int(kept), finished
+    return model, int(kept), final.exists(), last
 
 
 def train(samples: Path, deadline_s: float, out: Path, device: str = "cuda", names: list[str] | None = None) -> None:
@@ -145,8 +144,7 @@ def train(samples: Path, deadline_s: float, out: Path, device: str = "cuda", nam
         if not (folder / "trajectory_last.pt").exists():
             report[name] = {"trained": False}
             continue
-        model, kept, finished = kept_model(folder, device)
-        last = torch.load(folder / "trajectory_last.pt", weights_only=False, map_location="cpu")
+        model, kept, finished, last = kept_model(folder, device)
         curves.append(pd.DataFrame(last["curve"]).assign(config=name))
         report[name] = {"trained": True, "finished": finished, "kept_epoch": kept, "last_epoch": int(last["epoch"]),
                         "params": sum(p.numel() for p in model.parameters())}

@@ -52,9 +52,9 @@ def test_a_stopped_training_keeps_its_best_epoch_like_a_finished_one(tmp_path, o
     folder = tmp_path / "run"
     fit("trajectory", variant, model_cfg, train_cfg, train, val, folder)
 
-    finished, kept, done = gpu_width_study.kept_model(folder, "cpu")
+    finished, kept, done, _ = gpu_width_study.kept_model(folder, "cpu")
     (folder / "trajectory.pt").unlink()  # as if the deadline had come after the last epoch
-    stopped, kept_stopped, done_stopped = gpu_width_study.kept_model(folder, "cpu")
+    stopped, kept_stopped, done_stopped, _ = gpu_width_study.kept_model(folder, "cpu")
     assert done and not done_stopped and kept == kept_stopped
     batch = collate(val)
     with torch.no_grad():
