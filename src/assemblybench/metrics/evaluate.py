@@ -59,31 +59,11 @@ def ground_truth(dataset: Dataset, split: str | None, max_assemblies: int = 0, s
     ids = evaluated_ids(dataset, split, max_assemblies, seed)
     if not ids:
         raise ValueError(f"{dataset.root}: no assemblies in split {split!r}; set metrics.split")
-    assemblies = dataset.assemblies.set_index("assembly_id")
-    steps = dataset.steps.sort_values(["assembly_id", "step"]).groupby("assembly_id")
-    parts = dataset.parts.set_index(["assembly_id", "part_id"])
-    points = dataset.points.set_index(["assembly_id", "part_id"])
-    trajectories = dataset.trajectories.sort_values(["assembly_id", "step", "k"]).groupby("assembly_id")
     out = []
     for aid in ids:
-        st = steps.get_group(aid)
-        order = list(st.part_id)
-        keys = [(aid, p) for p in order]
-        traj = trajectories.get_group(aid)
-        T = int(traj.k.max()) + 1
-        if len(traj) != len(order) * T:
-            raise ValueError(f"{dataset.root}/trajectories.parquet: {aid} has {len(traj)} rows, expected {len(order)} parts x {T}; rebuild the dataset")
-        out.append(
-            GroundTruth(
-                assembly_id=aid,
-                scale=float(assemblies.loc[aid, "scale"]),
-                part_ids=order,
-                group_ids=parts.loc[keys, "group_id"].to_numpy(),
-                categories=list(st.category),
-                points=np.stack([np.stack(p) for p in points.loc[keys, "points"]]).astype(float),
-                trajectories=traj[schema.POSE_COLUMNS].to_numpy(float).reshape(len(order), T, 7),
-            )
-        )
+        record = dataset.load(aid, meshes=False)
+        out.append(GroundTruth(assembly_id=aid, scale=record.scale, part_ids=record.part_ids, group_ids=record.group_ids,
+                               categories=record.categories, points=record.points, trajectories=record.trajectories))
     return out
 
 
