@@ -45,9 +45,17 @@ WIDTHS = {
     "d64_b32_e400": {"epochs": 400, "batch_size": 32},
     "d256_b32_e400_lr6e-4": {"dim": 256, "heads": 8, "epochs": 400, "batch_size": 32, "lr": 6e-4},
     "d768_b32_e400_lr4e-4": {**PAPER_WIDTH, "epochs": 400, "batch_size": 32, "lr": 4e-4},
+    # regularised: does dropout or weight decay narrow the gap between fitting and generalising?
+    "d256_b32_e300_lr6e-4": {"dim": 256, "heads": 8, "epochs": 300, "batch_size": 32, "lr": 6e-4},
+    "d256_b32_e300_lr6e-4_do0.3": {"dim": 256, "heads": 8, "epochs": 300, "batch_size": 32, "lr": 6e-4, "dropout": 0.3},
+    "d256_b32_e300_lr6e-4_wd0.05": {"dim": 256, "heads": 8, "epochs": 300, "batch_size": 32, "lr": 6e-4,
+                                    "weight_decay": 0.05},
+    "d256_b32_e300_lr6e-4_do0.3_wd0.05": {"dim": 256, "heads": 8, "epochs": 300, "batch_size": 32, "lr": 6e-4,
+                                          "dropout": 0.3, "weight_decay": 0.05},
 }
+REGULARISED = [n for n in WIDTHS if n.startswith("d256_b32_e300")]
 DEFAULT_NAMES = ["d64_e100", "d256_e150_lr3e-4", "d768_e150_lr2e-4"]
-MODEL_KEYS = {"dim", "heads", "pointnet_channels"}
+MODEL_KEYS = {"dim", "heads", "pointnet_channels", "dropout"}
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "config.yaml"
 
 
@@ -206,6 +214,7 @@ def figure(folder: Path, out: Path) -> None:
     for (name, g), color in zip(curves.groupby("config", sort=False), ("tab:gray", "tab:blue", "tab:red", "tab:green")):
         changes = WIDTHS[name]
         label = f"width {changes.get('dim', 64)}, batch {changes.get('batch_size', 8)}, lr {changes.get('lr', 1e-3):g}"
+        label += "".join(f", {key} {changes[key]:g}" for key in ("dropout", "weight_decay") if key in changes)
         for component, style in (("val_total", "-"), ("total", "--")):
             c = g[g.component == component].sort_values("epoch")
             ax.plot(c.epoch + 1, c.value, color=color, ls=style, lw=1.5 if style == "-" else 1,

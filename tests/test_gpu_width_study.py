@@ -24,6 +24,7 @@ def test_every_width_is_a_valid_configuration_with_its_changes():
         assert model.dim == changes.get("dim", 64) and model.heads == changes.get("heads", 4)
         assert train.epochs == changes["epochs"] and train.lr == changes.get("lr", 1e-3)
         assert train.batch_size == changes.get("batch_size", 8) and train.seed == 0 and train.device == "cpu"
+        assert model.dropout == changes.get("dropout", 0.1) and train.weight_decay == changes.get("weight_decay", 1e-4)
 
 
 def _sample(i: int, n: int) -> Sample:
