@@ -226,7 +226,7 @@ def figure(folder: Path, out: Path) -> None:
     handles, labels = ax.get_legend_handles_labels()
     handles += [Line2D([], [], color="k"), Line2D([], [], color="k", ls="--", lw=1)]
     ax.legend(handles, labels + ["validation split", "training split"], fontsize=8, frameon=False)
-    ax.set_title(f"AssemblyDyno by width, seed 0, {device}", fontsize=9)
+    ax.set_title(f"AssemblyDyno, seed 0, {device}", fontsize=9)
     fig.tight_layout()
     fig.savefig(out, dpi=110)
 
