@@ -1,13 +1,15 @@
-"""AssemblyDyno at several model widths on one GPU, on a finished default run's data (README: Configuration
-and scale-up, "Wider models on a GPU"). Outside the workflow: the train stage's `fit`, the predict stage's
-poses and the evaluate stage's metrics, on the validation split and the fit table's 60 training assemblies.
+"""AssemblyDyno at several model widths and regularisations on one GPU (or the CPU), on a finished
+default run's data (README: Configuration and scale-up, "Wider and longer-trained models on a
+GPU"). Outside the workflow: the train stage's `fit`, the predict stage's poses and the evaluate
+stage's metrics, on the validation split and the fit table's 60 training assemblies.
 
   pack RESULTS OUT.pt           here: the run's train / val samples (64 points a part, seed 0) in one file
   train OUT.pt DEADLINE_S DIR [DEVICE [NAMES]]
-                                on the GPU host (DEVICE: cuda; NAMES: comma-separated keys of WIDTHS,
-                                DEFAULT_NAMES if none): one training per name at once (seed 0, GT order, the
-                                epoch of lowest validation loss kept, as in the workflow); at DEADLINE_S the
-                                ones still running stop and their best epoch so far is kept; writes
+                                on the GPU host (DEVICE: cuda, or cpu for one thread a training;
+                                NAMES: comma-separated keys of WIDTHS, DEFAULT_NAMES if none): one
+                                training per name at once (seed 0, GT order, the epoch of lowest
+                                validation loss kept, as in the workflow); at DEADLINE_S the ones
+                                still running stop and their best epoch so far is kept; writes
                                 DIR/predictions.parquet (both splits), DIR/curves.parquet, DIR/report.json;
                                 the checkpoints stay in the temp folder's gpu_width_study/, where a rerun
                                 resumes them
@@ -52,6 +54,9 @@ WIDTHS = {
                                     "weight_decay": 0.05},
     "d256_b32_e300_lr6e-4_do0.3_wd0.05": {"dim": 256, "heads": 8, "epochs": 300, "batch_size": 32, "lr": 6e-4,
                                           "dropout": 0.3, "weight_decay": 0.05},
+    # the default's width and epochs regularised the same way (on the 2-core CPU, one thread each)
+    "d64_e100_do0.3": {"epochs": 100, "dropout": 0.3},
+    "d64_e100_wd0.05": {"epochs": 100, "weight_decay": 0.05},
 }
 REGULARISED = [n for n in WIDTHS if n.startswith("d256_b32_e300")]
 DEFAULT_NAMES = ["d64_e100", "d256_e150_lr3e-4", "d768_e150_lr2e-4"]
@@ -94,7 +99,7 @@ def train_one(samples: Path, name: str, work: Path, device: str) -> None:
     from assemblybench.models.config import load_variant
     from assemblybench.training.loop import fit
 
-    torch.set_num_threads(2)
+    torch.set_num_threads(1 if device == "cpu" else 2)  # on a CPU, one core a training, as in the workflow
     data = torch.load(samples, weights_only=False)
     model_cfg, train_cfg = configs(name, device)
     variant = load_variant(str(CONFIG.parent / "variants.tsv"), "assemblydyno")
