@@ -31,32 +31,38 @@ from pathlib import Path
 
 import yaml
 
-# name: the model and train keys that differ from config/config.yaml (seed 0 every time); the widths
-# of 256 and 768 train at lower learning rates: at the default's 1e-3 they were unstable (docs/gpu_width_study.md)
+# name: the model and train keys that differ from config/config.yaml (seed 0 every time), and the
+# variants file its AssemblyDyno row (the loss weights) is read from: the first four calls trained the
+# paper's weights (config/variants.tsv: lambda_P = lambda_SR = 20), not the default's (config.yaml's
+# `variants`: 1 and 1). The widths of 256 and 768 train at lower learning rates: at 1e-3 they were
+# unstable (docs/gpu_width_study.md)
 PAPER_WIDTH = {"dim": 768, "heads": 8, "pointnet_channels": [64, 64, 64, 128, 1024]}
+PAPER_WEIGHTS = {"variants": "config/variants.tsv"}
 WIDTHS = {
-    "d64_e100": {"epochs": 100},
-    "d64_e400": {"epochs": 400},
-    "d128_e300": {"dim": 128, "epochs": 300},
-    "d256_e300": {"dim": 256, "heads": 8, "epochs": 300},
-    "d768_e200": {**PAPER_WIDTH, "epochs": 200},
-    "d768_e200_lr2e-4": {**PAPER_WIDTH, "epochs": 200, "lr": 2e-4},
-    "d256_e150_lr3e-4": {"dim": 256, "heads": 8, "epochs": 150, "lr": 3e-4},
-    "d768_e150_lr2e-4": {**PAPER_WIDTH, "epochs": 150, "lr": 2e-4},
+    "d64_e100": {"epochs": 100, **PAPER_WEIGHTS},
+    "d64_e400": {"epochs": 400, **PAPER_WEIGHTS},
+    "d128_e300": {"dim": 128, "epochs": 300, **PAPER_WEIGHTS},
+    "d256_e300": {"dim": 256, "heads": 8, "epochs": 300, **PAPER_WEIGHTS},
+    "d768_e200": {**PAPER_WIDTH, "epochs": 200, **PAPER_WEIGHTS},
+    "d768_e200_lr2e-4": {**PAPER_WIDTH, "epochs": 200, "lr": 2e-4, **PAPER_WEIGHTS},
+    "d256_e150_lr3e-4": {"dim": 256, "heads": 8, "epochs": 150, "lr": 3e-4, **PAPER_WEIGHTS},
+    "d768_e150_lr2e-4": {**PAPER_WIDTH, "epochs": 150, "lr": 2e-4, **PAPER_WEIGHTS},
     # batches of 32: a quarter of the steps an epoch, so four times the epochs in a call
-    "d64_b32_e400": {"epochs": 400, "batch_size": 32},
-    "d256_b32_e400_lr6e-4": {"dim": 256, "heads": 8, "epochs": 400, "batch_size": 32, "lr": 6e-4},
-    "d768_b32_e400_lr4e-4": {**PAPER_WIDTH, "epochs": 400, "batch_size": 32, "lr": 4e-4},
+    "d64_b32_e400": {"epochs": 400, "batch_size": 32, **PAPER_WEIGHTS},
+    "d256_b32_e400_lr6e-4": {"dim": 256, "heads": 8, "epochs": 400, "batch_size": 32, "lr": 6e-4, **PAPER_WEIGHTS},
+    "d768_b32_e400_lr4e-4": {**PAPER_WIDTH, "epochs": 400, "batch_size": 32, "lr": 4e-4, **PAPER_WEIGHTS},
     # regularised: does dropout or weight decay narrow the gap between fitting and generalising?
-    "d256_b32_e300_lr6e-4": {"dim": 256, "heads": 8, "epochs": 300, "batch_size": 32, "lr": 6e-4},
-    "d256_b32_e300_lr6e-4_do0.3": {"dim": 256, "heads": 8, "epochs": 300, "batch_size": 32, "lr": 6e-4, "dropout": 0.3},
+    "d256_b32_e300_lr6e-4": {"dim": 256, "heads": 8, "epochs": 300, "batch_size": 32, "lr": 6e-4, **PAPER_WEIGHTS},
+    "d256_b32_e300_lr6e-4_do0.3": {"dim": 256, "heads": 8, "epochs": 300, "batch_size": 32, "lr": 6e-4, "dropout": 0.3,
+                                   **PAPER_WEIGHTS},
     "d256_b32_e300_lr6e-4_wd0.05": {"dim": 256, "heads": 8, "epochs": 300, "batch_size": 32, "lr": 6e-4,
-                                    "weight_decay": 0.05},
+                                    "weight_decay": 0.05, **PAPER_WEIGHTS},
     "d256_b32_e300_lr6e-4_do0.3_wd0.05": {"dim": 256, "heads": 8, "epochs": 300, "batch_size": 32, "lr": 6e-4,
-                                          "dropout": 0.3, "weight_decay": 0.05},
-    # the default's width and epochs regularised the same way (on the 2-core CPU, one thread each)
-    "d64_e100_do0.3": {"epochs": 100, "dropout": 0.3},
-    "d64_e100_wd0.05": {"epochs": 100, "weight_decay": 0.05},
+                                          "dropout": 0.3, "weight_decay": 0.05, **PAPER_WEIGHTS},
+    # the default itself (its loss weights, width and epochs), and regularised the same way
+    "default": {"epochs": 100},
+    "default_do0.3": {"epochs": 100, "dropout": 0.3},
+    "default_wd0.05": {"epochs": 100, "weight_decay": 0.05},
 }
 REGULARISED = [n for n in WIDTHS if n.startswith("d256_b32_e300")]
 DEFAULT_NAMES = ["d64_e100", "d256_e150_lr3e-4", "d768_e150_lr2e-4"]
@@ -68,11 +74,17 @@ def configs(name: str, device: str):
     from assemblybench.models.config import ModelConfig, TrainConfig
 
     cfg = yaml.safe_load(CONFIG.read_text())
-    changes = WIDTHS[name]
+    changes = {k: v for k, v in WIDTHS[name].items() if k != "variants"}
     model = {**cfg["model"], **{k: v for k, v in changes.items() if k in MODEL_KEYS}}
     train = {**cfg["train"], **{k: v for k, v in changes.items() if k not in MODEL_KEYS}, "device": device}
     train.pop("distributed", None)  # how a training is spread, not what it trains
     return ModelConfig.from_dict(model), TrainConfig.from_dict(train, seed=0)
+
+
+def variants_file(name: str) -> Path:
+    """The variants table whose AssemblyDyno row config `name` trains: its own, else config.yaml's."""
+    relative = WIDTHS[name].get("variants") or yaml.safe_load(CONFIG.read_text())["variants"]
+    return CONFIG.parents[1] / relative
 
 
 def pack(results: Path, out: Path) -> None:
@@ -102,7 +114,7 @@ def train_one(samples: Path, name: str, work: Path, device: str) -> None:
     torch.set_num_threads(1 if device == "cpu" else 2)  # on a CPU, one core a training, as in the workflow
     data = torch.load(samples, weights_only=False)
     model_cfg, train_cfg = configs(name, device)
-    variant = load_variant(str(CONFIG.parent / "variants.tsv"), "assemblydyno")
+    variant = load_variant(str(variants_file(name)), "assemblydyno")
     fit("trajectory", variant, model_cfg, train_cfg, data["train"], data["val"], work / name, device=torch.device(device))
 
 

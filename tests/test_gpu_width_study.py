@@ -27,6 +27,15 @@ def test_every_width_is_a_valid_configuration_with_its_changes():
         assert model.dropout == changes.get("dropout", 0.1) and train.weight_decay == changes.get("weight_decay", 1e-4)
 
 
+def test_each_config_trains_the_loss_weights_it_names():
+    """The first four GPU calls trained the paper's loss weights; a config that names none trains the default's."""
+    for name, changes in gpu_width_study.WIDTHS.items():
+        weights = load_variant(str(gpu_width_study.variants_file(name)), "assemblydyno").weights
+        expected = 20.0 if changes.get("variants") == "config/variants.tsv" else 1.0
+        assert weights.lambda_p == expected and weights.lambda_sr == expected, name
+    assert gpu_width_study.variants_file("default") == REPO / "config" / "variants_default.tsv"
+
+
 def _sample(i: int, n: int) -> Sample:
     g = torch.Generator().manual_seed(i)
     traj = torch.zeros(n, 3, 7)
