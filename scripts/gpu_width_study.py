@@ -63,6 +63,12 @@ WIDTHS = {
     "default": {"epochs": 100},
     "default_do0.3": {"epochs": 100, "dropout": 0.3},
     "default_wd0.05": {"epochs": 100, "weight_decay": 0.05},
+    # the third and fourth calls' settings again, with the default's loss weights
+    "default_b32_e300": {"epochs": 300, "batch_size": 32},
+    "default_d256_b32_e300_lr6e-4": {"dim": 256, "heads": 8, "epochs": 300, "batch_size": 32, "lr": 6e-4},
+    "default_d256_b32_e300_lr6e-4_do0.3_wd0.05": {"dim": 256, "heads": 8, "epochs": 300, "batch_size": 32,
+                                                  "lr": 6e-4, "dropout": 0.3, "weight_decay": 0.05},
+    "default_d768_b32_e300_lr4e-4": {**PAPER_WIDTH, "epochs": 300, "batch_size": 32, "lr": 4e-4},
 }
 REGULARISED = [n for n in WIDTHS if n.startswith("d256_b32_e300")]
 DEFAULT_NAMES = ["d64_e100", "d256_e150_lr3e-4", "d768_e150_lr2e-4"]
