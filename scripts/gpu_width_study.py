@@ -14,6 +14,9 @@ stage's metrics, on the validation split and the fit table's 60 training assembl
                                 the checkpoints stay in the temp folder's gpu_width_study/, where a rerun
                                 resumes them
   evaluate DIR RESULTS          here: the project's evaluate stage on those predictions; DIR/summary.csv
+  simulate DIR RESULTS NAME     here: Newton on the fit table's training assemblies, NAME's predicted
+                                trajectories against the heuristic path to its final poses;
+                                DIR/NAME/sim_summary.csv
   figure DIR OUT.png            the trainings' total loss by epoch, training and validation split
 
 The host needs only torch, pandas, pyarrow, scipy, PyYAML, Pillow and trimesh (a wheel), with src/ on
@@ -223,6 +226,79 @@ def evaluate(folder: Path, results: Path) -> None:
     print(summary[columns].to_string(float_format=lambda v: f"{v:.4f}"))
 
 
+def heuristic_rows(predictions, samples):
+    """GT-order prediction rows with the heuristic path (the w/o-trajectory rows' rule) to each part's
+    final pose in `predictions` (rows of the samples' assemblies, part i at step i)."""
+    import numpy as np
+    import pandas as pd
+
+    from assemblybench.io import schema
+    from assemblybench.models.predict import heuristic_path, prediction_rows
+
+    frames = []
+    for s in samples:
+        rows = predictions[predictions.assembly_id == s.assembly_id]
+        T = int(rows.k.max()) + 1
+        final = rows[rows.k == T - 1].set_index("part_id").loc[s.part_ids, schema.POSE_COLUMNS].to_numpy(float)
+        order = np.arange(s.n_parts)
+        frames.append(prediction_rows("assemblydyno", "gt_order", s, order, heuristic_path(final, s, order, T)))
+    return pd.concat(frames, ignore_index=True).astype({"step": "int32", "k": "int32"})
+
+
+def simulate(folder: Path, results: Path, name: str, workers: int = 2) -> None:
+    """Newton on the fit table's 60 training assemblies, GT order: config `name`'s predicted trajectories
+    and the heuristic path (the w/o-trajectory rows' rule) to the same predicted final poses, each run
+    by the simulate stage and scored by the evaluate stage; DIR/<name>/sim_summary.csv."""
+    import pandas as pd
+
+    from assemblybench.io import schema
+    from assemblybench.io.dataset import Dataset
+    from assemblybench.models.data import load_samples
+    from assemblybench.report.results import aggregate
+    from assemblybench.report.seeds import paired_assemblies
+
+    cfg = yaml.safe_load(CONFIG.read_text())
+    seed, n_fit = cfg["seed"], cfg["metrics"]["train_split_assemblies"]
+    table = pd.read_parquet(folder / "predictions.parquet")
+    own = table[(table.config == name) & (table.split == "train_eval")].drop(columns=["config", "split"])
+    if own.empty:
+        raise SystemExit(f"{folder}/predictions.parquet: no training-split predictions of {name}")
+    samples = load_samples(Dataset(results / "dataset"), results / "features", "train", cfg["train"]["n_points"], seed,
+                           False, cfg["model"]["max_parts"], n_fit)
+    if set(own.assembly_id) != {s.assembly_id for s in samples}:
+        raise SystemExit(f"{folder}: the predictions are not of the fit table's {n_fit} training assemblies")
+    out = folder / name
+    out.mkdir(exist_ok=True)
+    sources = {"predicted": own.reset_index(drop=True), "heuristic": heuristic_rows(own, samples)}
+    sim = {**cfg["sim"], "split": "train", "max_assemblies": n_fit}
+    metrics = {**cfg["metrics"], "split": "train", "max_assemblies": n_fit}
+    runs, rows = [], []
+    for source, predictions in sources.items():
+        paths = {k: out / f"sim_{source}_{k}.parquet" for k in ("predictions", "rollouts", "metrics", "failures")}
+        schema.write_table(predictions, paths["predictions"], schema.PREDICTIONS)
+        subprocess.run(["assemblybench", "simulate", "--dataset", str(results / "dataset"), "--predictions",
+                        str(paths["predictions"]), "--setting", "gt_order", "--out", str(paths["rollouts"]),
+                        "--config", json.dumps({"seed": seed, "sim": sim}, sort_keys=True), "--workers", str(workers),
+                        "--log", str(out / f"sim_{source}.log")], check=True)
+        subprocess.run(["assemblybench", "evaluate", "--dataset", str(results / "dataset"), "--predictions",
+                        str(paths["predictions"]), "--rollouts", str(paths["rollouts"]), "--variant", "assemblydyno",
+                        "--setting", "gt_order", "--out", str(paths["metrics"]), "--failures", str(paths["failures"]),
+                        "--config", json.dumps({"seed": seed, "metrics": metrics,
+                                                "sim": {"split": "train", "max_assemblies": n_fit}}, sort_keys=True),
+                        "--log", str(out / f"evaluate_sim_{source}.log")], check=True)
+        m = schema.read_table(paths["metrics"], schema.METRICS)
+        runs.append((0, source, m))
+        values = aggregate(m)
+        rows.append({"config": name, "trajectory": source, **{k: values[k] for k in ("pa", "sr", "sim_pa", "sim_sr")}})
+    pair = paired_assemblies(runs, "predicted").iloc[0]
+    summary = pd.DataFrame(rows).assign(only_predicted=int(pair["sim_sr_only_reference"]),
+                                        only_heuristic=int(pair["sim_sr_only_model"]), sign_p=pair["sim_sr_sign_p"],
+                                        sim_pa_diff=pair["sim_pa_diff"], sim_pa_diff_lo=pair["sim_pa_diff_lo"],
+                                        sim_pa_diff_hi=pair["sim_pa_diff_hi"])
+    summary.to_csv(out / "sim_summary.csv", index=False)
+    print(summary.to_string(float_format=lambda v: f"{v:.4f}"))
+
+
 def figure(folder: Path, out: Path) -> None:
     import matplotlib
 
@@ -264,6 +340,8 @@ def main(argv: list[str]) -> None:
         train_one(Path(args[0]), args[1], Path(args[2]), args[3])
     elif command == "evaluate":
         evaluate(Path(args[0]), Path(args[1]))
+    elif command == "simulate":
+        simulate(Path(args[0]), Path(args[1]), args[2])
     elif command == "figure":
         figure(Path(args[0]), Path(args[1]))
     else:

@@ -69,3 +69,31 @@ def test_a_stopped_training_keeps_its_best_epoch_like_a_finished_one(tmp_path, o
     batch = collate(val)
     with torch.no_grad():
         assert torch.equal(finished(batch), stopped(batch))
+
+
+def test_the_heuristic_rows_keep_the_predicted_final_poses_and_follow_the_heuristic():
+    """simulate's comparison: the heuristic path ends at each part's predicted final pose."""
+    import pandas as pd
+
+    from assemblybench.io import schema
+    from assemblybench.models.predict import heuristic_path, prediction_rows
+
+    samples = [_sample(i, 3 + i) for i in range(2)]
+    rng = np.random.default_rng(0)
+    frames = []
+    for s in samples:
+        poses = np.concatenate([np.tile([1.0, 0, 0, 0], (s.n_parts, 3, 1)), rng.normal(size=(s.n_parts, 3, 3))], -1)
+        frames.append(prediction_rows("assemblydyno", "gt_order", s, np.arange(s.n_parts), poses))
+    predicted = pd.concat(frames, ignore_index=True)
+    heuristic = gpu_width_study.heuristic_rows(predicted.sample(frac=1.0, random_state=1), samples)
+    key = ["assembly_id", "step", "k"]
+    last_p = predicted[predicted.k == 2].sort_values(key)[schema.POSE_COLUMNS].to_numpy()
+    last_h = heuristic[heuristic.k == 2].sort_values(key)[schema.POSE_COLUMNS].to_numpy()
+    np.testing.assert_allclose(last_h, last_p, atol=1e-12)
+    s = samples[1]
+    final = predicted[(predicted.assembly_id == s.assembly_id) & (predicted.k == 2)].sort_values("step")
+    expected = heuristic_path(final[schema.POSE_COLUMNS].to_numpy(), s, np.arange(s.n_parts), 3)
+    got = heuristic[heuristic.assembly_id == s.assembly_id].sort_values(["step", "k"])[schema.POSE_COLUMNS].to_numpy()
+    np.testing.assert_allclose(got, expected.reshape(-1, 7), atol=1e-12)
+    assert not np.allclose(got, predicted[predicted.assembly_id == s.assembly_id].sort_values(["step", "k"])[
+        schema.POSE_COLUMNS].to_numpy())
