@@ -76,6 +76,28 @@ def _parity_sign_kernel(mesh: wp.uint64, points: wp.array(dtype=wp.vec3), max_di
         out[i] = 1.0
 
 
+class _QueryBuffers:
+    """Host arrays the BVH queries read their points and bounds from and write their answers to,
+    kept between calls and grown by doubling. The planner makes tens of thousands of small
+    queries per assembly; allocating Warp arrays for each took about as long as the queries.
+    A query launches over its first n entries only, so what lies beyond them is never read."""
+
+    def __init__(self):
+        self.capacity = 0
+
+    def take(self, n: int) -> tuple[list[wp.array], list[np.ndarray]]:
+        """The Warp arrays (points, bounds, answers), each with room for at least n entries, and
+        numpy views of them that share their memory (CPU arrays)."""
+        if n > self.capacity:
+            self.capacity = max(n, 2 * self.capacity, 1024)
+            self.arrays = [wp.empty(self.capacity, dtype=dtype, device="cpu") for dtype in (wp.vec3, float, float)]
+            self.views = [a.numpy() for a in self.arrays]
+        return self.arrays, self.views
+
+
+_QUERY_BUFFERS = _QueryBuffers()  # one per process: the planner's queries run one at a time
+
+
 @dataclass
 class PartGeometry:
     """What the collision tests need of one part, built once per assembly."""
@@ -151,13 +173,12 @@ class PartGeometry:
         n = len(points)
         if n == 0:
             return np.zeros(0)
-        pts = wp.array(np.ascontiguousarray(points, dtype=np.float32), dtype=wp.vec3, device="cpu")
-        md = np.broadcast_to(np.asarray(max_dist, np.float32), (n,))
-        dists = wp.array(np.ascontiguousarray(md), dtype=float, device="cpu")
-        out = wp.empty(n, dtype=float, device="cpu")
+        (pts, dists, out), (pts_np, dists_np, out_np) = _QUERY_BUFFERS.take(n)
+        pts_np[:n] = points
+        dists_np[:n] = max_dist
         wp.launch(_signed_distance_kernel, dim=n, inputs=[self.wp_mesh.id, pts, dists, int(self.use_winding), out],
                   device="cpu")
-        return out.numpy().astype(float)
+        return out_np[:n].astype(float)
 
 
     def confirm_inside(self, points: np.ndarray, max_dist: float) -> np.ndarray:
@@ -166,12 +187,13 @@ class PartGeometry:
         The pseudo-normal sign skips nearly degenerate triangles (slivers left by boolean
         operations), which can put a point just outside a sharp edge "inside".
         """
-        if len(points) == 0:
+        n = len(points)
+        if n == 0:
             return np.zeros(0, bool)
-        pts = wp.array(np.ascontiguousarray(points, dtype=np.float32), dtype=wp.vec3, device="cpu")
-        out = wp.empty(len(points), dtype=float, device="cpu")
-        wp.launch(_parity_sign_kernel, dim=len(points), inputs=[self.wp_mesh.id, pts, float(max_dist), out], device="cpu")
-        return out.numpy() < 0
+        (pts, _, out), (pts_np, _, out_np) = _QUERY_BUFFERS.take(n)
+        pts_np[:n] = points
+        wp.launch(_parity_sign_kernel, dim=n, inputs=[self.wp_mesh.id, pts, float(max_dist), out], device="cpu")
+        return out_np[:n] < 0
 
 
 def _clusters(samples: np.ndarray, n_clusters: int):
