@@ -78,18 +78,11 @@ def test_load_equals_the_plain_reading_of_shuffled_tables(tmp_path, seed):
         assert record.split == "test" and record.meshes == []
 
 
-def test_a_missing_part_row_names_the_table(tmp_path):
-    write_tables(tmp_path, np.random.default_rng(0), drop="points")
+@pytest.mark.parametrize("table, error", [("points", KeyError), ("trajectories", ValueError)])
+def test_a_missing_part_or_pose_row_names_the_table(tmp_path, table, error):
+    write_tables(tmp_path, np.random.default_rng(0), drop=table)
     data = Dataset(tmp_path)
-    with pytest.raises(KeyError, match="points.parquet"):
-        for aid in data.ids():
-            data.load(aid, meshes=False)
-
-
-def test_a_missing_pose_row_names_the_table(tmp_path):
-    write_tables(tmp_path, np.random.default_rng(0), drop="trajectories")
-    data = Dataset(tmp_path)
-    with pytest.raises(ValueError, match="trajectories.parquet"):
+    with pytest.raises(error, match=f"{table}.parquet"):
         for aid in data.ids():
             data.load(aid, meshes=False)
 
