@@ -83,10 +83,10 @@ sim:
   max_decimation_error: 0.01
   max_substep_motion: 0.02
   collide_every: 1      # stale contacts (every 5) block parts sliding along a face
-  batch_size: 16
+  batch_size: 64        # worlds in flight per Newton model; with deterministic contacts a world's result does not depend on them
   split: test
   max_assemblies: 8     # simulate a seeded 8 of the 60 test assemblies (every variant x setting on all 60 does not fit 2 cores); static metrics use all 60
-  chunk_assemblies: 1   # one per chunk
+  chunk_assemblies: 8   # assemblies per cached chunk: the simulated 8 in one, fewer and fuller Newton models than one per chunk at 16 worlds (about half the time), the same rollouts bit for bit (README)
   workers: 1            # one process per simulation job: two jobs (or one and a training) share the 2 cores; the rollouts do not depend on it
 
 sim_experiments:      # friction ablation and physics post-processing (appendix)

@@ -73,3 +73,32 @@ def test_simulate_predictions_blocked_bad_and_resumed(dataset, tmp_path):
     simulate.run_simulate(_args(dataset=str(root), predictions=str(preds), out=str(out)))
     assert chunk.stat().st_mtime_ns == stamp
     pd.testing.assert_frame_equal(schema.read_table(out, schema.ROLLOUTS), roll)
+
+
+def test_chunking_does_not_change_the_rollouts(tmp_path, peg_dataset_factory):
+    """sim.chunk_assemblies only groups assemblies into cached chunks (one Newton model per wave of
+    a chunk's steps): every grouping gives the same table, bit for bit."""
+    root = tmp_path / "dataset"
+    traj = peg_dataset_factory(root, n_points=4, ids=("pegs_0", "pegs_1", "pegs_2"))
+    rows = []
+    for a, offset in enumerate((0.0, 0.005, 0.0005)):  # in, stopped on the top face, in within the clearance
+        peg = traj["peg"].copy()
+        peg[:, 4] += offset
+        rows += [{"variant": "v", "setting": "gt_order", "assembly_id": f"pegs_{a}", "step": s, "k": k,
+                  "part_id": pid, **_pose_cols(p)}
+                 for s, (pid, t) in enumerate([("block", traj["block"]), ("peg", peg)]) for k, p in enumerate(t)]
+    preds = tmp_path / "predictions.parquet"
+    schema.write_table(pd.DataFrame(rows), preds, schema.PREDICTIONS)
+    tables = []
+    for chunk in (1, 2, 3):
+        out = tmp_path / f"rollouts_{chunk}.parquet"
+        config = json.dumps({"sim": {"device": "cpu", "split": None, "chunk_assemblies": chunk, "batch_size": 64}})
+        simulate.run_simulate(argparse.Namespace(config=config, log=None, setting=None, dataset=str(root),
+                                                 predictions=str(preds), out=str(out)))
+        assert len(list(out.with_name(out.stem + ".chunks").glob("*[0-9a-f].parquet"))) == -(-3 // chunk)
+        tables.append(schema.read_table(out, schema.ROLLOUTS))
+    assert len(tables[0]) == 3 * 2 * 12
+    peg_ends = tables[0][(tables[0].part_id == "peg") & (tables[0].k == 11)].sort_values("assembly_id")
+    assert (peg_ends.tz.to_numpy() - traj["peg"][-1, 6] > 0.04).tolist() == [False, True, False]  # not all alike
+    for other in tables[1:]:
+        pd.testing.assert_frame_equal(other, tables[0], check_exact=True)
