@@ -1,6 +1,7 @@
 """The simulate / simulate-gt stage on a one-assembly dataset (a block with a hole and a peg):
 ROLLOUTS rows, the step with nothing to hit, a blocked prediction, a bad prediction recorded as
-failed, and a rerun that reuses the cached chunk."""
+failed, and a rerun that reuses the cached chunk; on three such assemblies, the same rollouts
+however they are grouped into chunks."""
 
 from __future__ import annotations
 
