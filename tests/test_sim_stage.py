@@ -29,8 +29,8 @@ def dataset(tmp_path_factory, peg_dataset_factory):
     return root, peg_dataset_factory(root, n_points=4)
 
 
-def _args(**kw):
-    return argparse.Namespace(config=CONFIG, log=None, setting=None, **kw)
+def _args(config=CONFIG, **kw):
+    return argparse.Namespace(config=config, log=None, setting=None, **kw)
 
 
 def test_simulate_gt_inserts_the_peg(dataset, tmp_path):
@@ -94,8 +94,7 @@ def test_chunking_does_not_change_the_rollouts(tmp_path, peg_dataset_factory):
     for chunk in (1, 2, 3):
         out = tmp_path / f"rollouts_{chunk}.parquet"
         config = json.dumps({"sim": {"device": "cpu", "split": None, "chunk_assemblies": chunk, "batch_size": 64}})
-        simulate.run_simulate(argparse.Namespace(config=config, log=None, setting=None, dataset=str(root),
-                                                 predictions=str(preds), out=str(out)))
+        simulate.run_simulate(_args(config=config, dataset=str(root), predictions=str(preds), out=str(out)))
         assert len(list(out.with_name(out.stem + ".chunks").glob("*[0-9a-f].parquet"))) == -(-3 // chunk)
         tables.append(schema.read_table(out, schema.ROLLOUTS))
     assert len(tables[0]) == 3 * 2 * 12
