@@ -182,8 +182,9 @@ def _rule_times(benchmarks: Path) -> str:
     shown = benchmarks.as_posix() if not benchmarks.is_absolute() else f"benchmarks/{benchmarks.name}"
     return ("### Per-rule times\n\n" + to_markdown(table).rstrip() + "\n\n"
             f"From the run's benchmark files (`{shown}`), jobs of the default target only: total adds up "
-            "the jobs' wall times, CPU their processor seconds over all cores a job used; peak memory is one job's "
-            "largest resident set.")
+            "the jobs' wall times, CPU their processor seconds over all cores a job used, as Snakemake samples them "
+            "(every 0.5 s for a job's first 15 s, every 30 s after; what a job used after its last sample is not "
+            "counted, up to 30 s of it); peak memory is one job's largest resident set.")
 
 
 def _figure(stem: str, link: str) -> str:
