@@ -1,6 +1,6 @@
 """How far and from where a predicted trajectory brings its part in, against the true approach.
 
-A part's approach is the translation from its first to its last pose, a = t^1 - t^T
+A part's approach is the translation from its last (final) pose back to its first, a = t^1 - t^T
 (normalised units), for the prediction a^ and the truth a (of the matched part).
 Per moving part, the true length |a| and two numbers:
 
