@@ -9,8 +9,9 @@
 #   setup-rest     the text encoder, warp and newton, once c2 .. c4 are staged; touches $ROOT/ready
 #   driver         run in the background (setsid): phase A (dataset, its statistics, manuals);
 #                  waits for $ROOT/ready; phase B (features, training, prediction, Newton,
-#                  evaluation); the report's tables; then, while before $ROOT/deadline, the
-#                  training benchmark and phase C (physics post-processing, friction ablation)
+#                  evaluation); the report's tables; then the training benchmark if before
+#                  $ROOT/deadline, and phase C (physics post-processing, friction ablation) if
+#                  before 60 s past it
 #   progress       a short status
 #   wait SECONDS   wait at most SECONDS (and never past $ROOT/stop_at) for $ROOT/done, with progress
 #   collect OUT    the run's tables, metrics, small parquet files, logs and benchmarks: OUT/run.tar.gz
