@@ -40,7 +40,7 @@ TABLES = {
                        "quartiles of the distance from the start to the nearest earlier part, in % of the assembly's longest side, 0 for a start "
                        "that touches or intersects one. Simulated: the same share over the simulated steps, and the "
                        "share of those rollouts, from an intersecting and from a clear start, that failed (blew up or "
-                       "had no usable poses). Approach: the translation from a part's first to its last pose; reach is "
+                       "had no usable poses). Approach: the translation from a part's final pose back to its first; reach is "
                        "the share of the true approach the predicted one covers along the true direction (100 %: "
                        "it starts as far out as the truth), cosine the angle between them, medians over the parts "
                        "that truly move. Ground truth: the dataset's true trajectories on the simulated "
@@ -67,7 +67,7 @@ FIGURES = {
     "translation_error": ("Translation error along the trajectory", "Median translation error of AssemblyDyno's predicted "
                           "(orange) and simulated (green) trajectories; bands: 25th-75th percentiles over all parts."),
     "approach": ("How far out the predicted trajectories start", "Beyond the paper. Each dot a moving part of the test "
-                 "split (GT part order): the share of its true approach (first to last position) that the predicted "
+                 "split (GT part order): the share of its true approach (its final position back to its first) that the predicted "
                  "one covers along the true direction, against the true approach's length; red where the predicted "
                  "start intersects a part placed before it. Dashed: as far out as the truth."),
     "text_effect": ("Effect of text instructions", "Median per-part chamfer gain of AssemblyDyno over its no-text variant, "

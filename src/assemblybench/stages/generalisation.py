@@ -73,7 +73,7 @@ def run_fit_table(args) -> None:
         f"(table rollout_starts), a rollout's first obstacle. Predicted approach from the true pose inside: the "
         f"same share for the predicted motion (final to first pose) started from the true final pose among the true "
         f"assembly, so that only the approach can intersect. Approach reach: the median share of the true approach "
-        f"(first to last position) that the predicted one covers along the true direction, over the parts that truly "
+        f"(its final position back to its first) that the predicted one covers along the true direction, over the parts that truly "
         f"move. Final position error: the median distance of a part's predicted final position from its true one, "
         f"as a share of the assembly's longest side (identical parts matched as for PA; PA passes every pure "
         f"translation up to 7.1 %).\n\n"
