@@ -35,6 +35,7 @@ metrics:
   ci_level: 0.95
   bootstrap_resamples: 1000
   text_effect_bins: 10
+  train_split_assemblies: 60   # the fit table scores a seeded 60 of the training split (0: all of it), as config.yaml
 
 manuals:
   workers: 8            # as gpu.yaml
@@ -86,7 +87,7 @@ sim:
   collide_every: 1
   batch_size: 2048     # worlds in flight; cut into models under Newton's triangle-pair limit (sim/rollout.py)
   split: test
-  max_assemblies: 0    # every test assembly simulated (the schema's default, written out)
+  max_assemblies: 0    # every test assembly simulated, as paper.yaml
   chunk_assemblies: 64
   workers: 1           # one process drives the GPU
 
@@ -129,11 +130,11 @@ model:
 
 train:
   bn_assemblies: 0      # precise batch norm over the whole training split (config.yaml: a fixed 160)
-  # speed settings, written out at their defaults (measured on an H200, paper-scale model, batch 64,
+  # speed settings, paper.yaml's and the schema's defaults written out (measured on an H200, paper-scale model, batch 64,
   # docs/gpu_run.md): fp32 5.91 steps/s; bf16 autocast + fused AdamW 3.08 (host-bound); compile failed
-  precision: fp32       # GPU: bf16 measured slower here
-  fused_optimizer: false  # GPU: measured only together with bf16
-  compile: false        # GPU: torch.compile raised on this model
+  precision: fp32       # bf16 measured slower here
+  fused_optimizer: false  # measured only together with bf16
+  compile: false        # torch.compile raised on this model
   epochs: 40            # smoke: gpu.yaml 1000
   order_epochs: 20      # smoke: gpu.yaml 1000
   batch_size: 64

@@ -31,6 +31,7 @@ metrics:
   ci_level: 0.95
   bootstrap_resamples: 1000
   text_effect_bins: 10
+  train_split_assemblies: 60   # the fit table scores a seeded 60 of the training split (0: all of it), as config.yaml
 
 manuals:
   sizes: [224, 512]
@@ -81,6 +82,7 @@ sim:
   collide_every: 1
   batch_size: 2048
   split: test
+  max_assemblies: 0    # every test assembly simulated (config.yaml: a seeded 8)
   chunk_assemblies: 64
   workers: 1
 
@@ -123,6 +125,7 @@ model:
 
 train:
   bn_assemblies: 0      # precise batch norm over the whole training split (config.yaml: a fixed 160)
+  fused_optimizer: false  # plain AdamW (config.yaml takes the fused kernel, measured on the CPU)
   epochs: 1000
   order_epochs: 1000
   batch_size: 64

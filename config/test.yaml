@@ -1,12 +1,12 @@
 # A tiny run for the end-to-end workflow test: a handful of assemblies, one epoch,
-# four variants. Overrides config/config.yaml (snakemake --configfile config/test.yaml).
+# four variants and the mean_pose baseline. Overrides config/config.yaml key by key (snakemake
+# --configfile config/test.yaml): what it leaves out (the family weights, say) stays config.yaml's.
 name: test
 variants: config/variants_test.tsv
 
 dataset:
   n_assemblies: 8
   families: [bayonet, dowel_blocks, hinge, twist_tube]
-  family_weights: {}
   n_points: 200
   splits: {train: 0.6, val: 0.2, test: 0.2}
 

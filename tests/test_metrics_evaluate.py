@@ -191,6 +191,14 @@ def test_evaluate_gt_sim_lists_exceptions(tables):
     assert "blew up" in exc.reason.iloc[0] and exc.reason.iloc[1].startswith("final chamfer")
 
 
+def test_predictions_of_another_split_are_an_error_naming_both(tables):
+    # the predictions cover the test split (A, B); the training split's C has none of them
+    config = json.dumps({"seed": 0, "metrics": {"split": "train", "bootstrap_resamples": 50}})
+    with pytest.raises(ValueError, match=r"pred\.parquet: full/(standard|gt_order) predicts none of the 1 assemblies evaluated "
+                                         r"\(metrics split 'train'\)"):
+        run_evaluate(args_for(tables, config=config))
+
+
 def test_evaluate_refuses_unknown_config_keys(tables):
     with pytest.raises(ValueError, match=r"config section 'metrics': .*'pa_treshold' was unexpected"):
         run_evaluate(args_for(tables, config=json.dumps({"metrics": {"pa_treshold": 0.02}})))

@@ -117,12 +117,12 @@ properties:
       split:
         type: [string, "null"]
         default: test
-        description: Split whose assemblies are evaluated; null evaluates every assembly.
+        description: "Split whose assemblies the evaluate stage scores; null: every assembly. The workflow's predictions (predict_variant) cover the test split, so another split needs its own predictions (as the validation target's rules make for val); evaluate stops with an error when the predictions cover none of the assemblies it scores."
       max_assemblies:
         type: integer
         minimum: 0
         default: 0
-        description: "If > 0, only a seeded subset of this many assemblies of the split is predicted and evaluated (the same subset in both stages); 0: all of them."
+        description: "If > 0, the evaluate stage scores only a seeded subset of this many assemblies of the split (static and simulated metrics alike; the predictions still cover the whole split); 0: all of them."
       train_split_assemblies:
         type: integer
         minimum: 0

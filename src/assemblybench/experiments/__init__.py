@@ -1,6 +1,8 @@
-"""The simulator experiments of the paper's appendix: the friction ablation (``friction``) and the
-physics post-processing of predicted final poses (``postprocess``). Both write (metric, value, n)
-tables (``EXPERIMENT_METRICS``)."""
+"""Simulator experiments: the paper's appendix's friction ablation (``friction``) and physics
+post-processing of predicted final poses (``postprocess``), both writing (metric, value, n) tables
+(``EXPERIMENT_METRICS``); and the validation split's diagnosis of simulated success: starts backed
+out along their approach (``back_out``), true or displaced final poses with a variant's approach
+(``oracle_poses``) and the tables built from both (``sim_diagnosis``)."""
 
 from __future__ import annotations
 

@@ -176,9 +176,10 @@ def simulate_arm(dataset_root: str | Path, out: str | Path, config: SimConfig, f
 def replay_metrics(gts: list[GroundTruth], rollouts: pd.DataFrame, path: str, cfg: MetricsConfig, seed: int) -> pd.DataFrame:
     """METRICS rows of a replay of the true trajectories, exactly as ``evaluate-gt-sim`` scores one.
 
-    The commanded trajectories are the "prediction" (for the offset replay the
-    static metrics therefore compare the true ones with themselves); the
-    simulated metrics compare the executed poses with the true ones.
+    The true trajectories stand in as the "prediction", also for the offset replay
+    (whose commanded starts differ from them), so the static metrics compare the
+    truth with itself; the simulated metrics compare the executed poses with the
+    true ones.
     """
     variants = sorted(rollouts.variant.unique())
     if len(variants) != 1 or rollouts.setting.nunique() != 1:

@@ -15,8 +15,10 @@ model with that of its no-text variant (the appendix's text-effect figure).
 
 With ``sim.max_assemblies`` > 0 only a seeded subset of ``sim.split`` is simulated
 (``sim.config.simulated_ids``): the simulated metrics are computed over the evaluated
-assemblies of that subset and the static ones over the whole split; an assembly of the
-subset without rollout rows still counts as failed.
+assemblies of that subset and the static ones over every evaluated assembly (all of
+``metrics.split``, or its ``metrics.max_assemblies`` subset); an assembly of the subset
+without rollout rows still counts as failed, and so does an evaluated assembly without
+predictions, but predictions of none of them are of another split: an error.
 
 ``evaluate-gt-sim`` runs the same simulated metrics on rollouts of the ground
 truth trajectories (variant "ground_truth"): a sanity check of the simulator.
@@ -167,6 +169,11 @@ def evaluate_tables(gts: list[GroundTruth], predictions: pd.DataFrame, rollouts:
             roll = rollouts[(rollouts.variant == variant) & (rollouts.setting == setting)]
             roll_by_asm = dict(tuple(roll.groupby("assembly_id")))
         known = {g.assembly_id for g in gts}
+        if known and not known & set(pred_by_asm):
+            # one missing assembly is a failure of the model; none at all is predictions of another split
+            raise ValueError(f"{predictions_path}: {variant}/{setting} predicts none of the {len(known)} assemblies "
+                             f"evaluated (metrics split {cfg.split!r}); predict that split (the predict stage's "
+                             "--split) or evaluate the one predicted")
         extra = sorted(set(pred_by_asm) - known)
         if extra:
             log.info("%s/%s: %d predicted assemblies are not in the evaluated split; not scored", variant, setting, len(extra))

@@ -11,7 +11,8 @@
   split, where the default's choices are made).
 
 All read the aggregate rows (no assembly, part, step, k or category) for the
-point values and the per-assembly ``pa`` rows for the intervals.
+point values and the per-assembly ``pa`` rows for the intervals; ``final_position_error``
+reads the last frame's per-frame ``trans_err_pred_q*`` rows.
 """
 
 from __future__ import annotations

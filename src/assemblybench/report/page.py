@@ -1,7 +1,7 @@
 """The report: one self-contained HTML page with every table and figure.
 
 Figures are embedded as base64 PNG, so the page can be mailed or archived on
-its own; only the links to the manual pages are relative (to the page's folder).
+its own; only the links to the manual and 3D viewer pages are relative (to the page's folder).
 """
 
 from __future__ import annotations

@@ -3,10 +3,11 @@
 Everything between the lines ``<!-- results:begin -->`` and ``<!-- results:end -->``
 is replaced by a block built from the run: its size (from the dataset tables),
 the main results table as the report wrote it (``tables/main.md``) and the
-targets it is held to (``tables/targets.md``), the fit-vs-generalisation,
-training-seeds, simulation-diagnosis and data-scaling tables where the run has them, the run's figures,
-copied into the docs folder so the README links files in the repository, and the
-per-rule times of its benchmark files when given. Tables are read back, never
+targets it is held to (``tables/targets.md``), the rollout-starts, fit-vs-generalisation,
+validation, training-seeds, simulation-diagnosis and data-scaling tables where the run has
+them, the steps, translation-error, approach and dataset figures (``README_FIGURES``) and the
+studies' figures, copied into the docs folder so the README links files in the repository,
+and the per-rule times of its benchmark files when given. Tables are read back, never
 recomputed, so the README shows what the report shows. An optional file that is
 absent is left out.
 

@@ -73,7 +73,8 @@ def _poses(rows: pd.DataFrame) -> np.ndarray:
 
 
 def clean_poses(poses: np.ndarray) -> tuple[np.ndarray, bool]:
-    """(poses with every unusable frame replaced by the nearest earlier usable one, whether any was unusable).
+    """(poses with every unusable frame replaced by the nearest earlier usable one, or for leading
+    frames the first usable one; whether any was unusable).
 
     Unusable: a non-finite value or a (near) zero quaternion, which the simulator writes for
     poses it lost; the page must not draw NaN. A track with no usable frame holds identity."""

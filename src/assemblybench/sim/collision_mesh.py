@@ -1,11 +1,12 @@
-"""Collision geometry: the real part meshes, decimated only where Newton's CPU path needs it.
+"""Collision geometry: the real part meshes, decimated where they have more faces than Newton's CPU path takes.
 
 Without CUDA Newton has no signed-distance fields and collides triangle meshes
 directly; above roughly 2.5k triangles per part that produced spurious
 penetrations of several millimetres on collision-free paths. A mesh with more
 than ``max_triangles`` faces is therefore decimated by quadric edge collapse
-(``fast_simplification`` through trimesh), as few faces as keep the error under
-a bound (see `collision_mesh`). The error is the symmetric Hausdorff distance
+(``fast_simplification`` through trimesh) once, to ``max_triangles`` faces, on every
+device; the decimation is kept only where its error is under a bound, else the
+original mesh is used (see `collision_mesh`). The error is the symmetric Hausdorff distance
 between the two surfaces, estimated from area-uniform samples on each.
 
 The bound respects clearances: a relative bound alone (1 % of the part's

@@ -81,7 +81,9 @@ class SimConfig:
     resolve_steps: int = 200  # substeps of the interpenetration post-processing
     resolve_dt: float = 0.2  # seconds the post-processing runs
     # stage settings
-    split: str | None = "test"  # assemblies simulated by simulate-gt; None: all (simulate takes every predicted one)
+    # the split simulate-gt replays (None: all), and with max_assemblies > 0 the split whose seeded
+    # subset every simulation and the simulated metrics use (simulate otherwise takes every predicted one)
+    split: str | None = "test"
     max_assemblies: int = 0  # > 0: simulate only a seeded subset of this many assemblies of `split` (simulated_ids)
     chunk_assemblies: int = 4  # assemblies per cached chunk (resumability)
     workers: int = 1  # processes, one chunk each at a time

@@ -27,7 +27,8 @@ velocity), both world frame; ``body_q`` is the pose of the body's frame. Our
 canonical frames have their origin at the centre of mass, so the two coincide,
 but the conversion below handles any offset ``model.body_com``. The
 penalty solver ``SolverSemiImplicit`` with the paper's ``ke``/``kd`` is
-selectable (``solver: semi_implicit``) for comparison; see ``bench.py``.
+selectable (``sim.solver: semi_implicit``) for comparison; ``bench-rollouts``
+(``bench/rollouts.py``) times whichever solver the config names.
 
 Inertia: with the part's true inertia tensor, a free body given a constant
 angular velocity about a non-principal axis precesses (Newton integrates the
@@ -319,7 +320,7 @@ def rollout_batch(
     most ``TRIANGLE_PAIR_LIMIT`` triangle pairs by Newton's estimate per model, see
     ``plan_chunks``). Results are in task order.
 
-    `progress`: optional callable(n_done) called after each wave of models finishes.
+    `progress`: optional callable(n), called after each wave of models with the rollouts it finished.
     `cuda_graph`: on CUDA, replay each interval's kernels as a captured CUDA graph (no effect on CPU).
     Off by default: on an H200 a 512-world batch gave identical results with and without graphs and
     took 4.07 s with them against 3.56 s without (the capture costs more than the launches it saves,

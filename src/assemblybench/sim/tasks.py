@@ -16,8 +16,9 @@ over it.
 
 Resumable: assemblies are processed in chunks of ``sim.chunk_assemblies``;
 each chunk's rows are cached as ``<out>.chunks/<index>_<digest>.parquet``,
-where the digest covers the chunk's input rows and the sim config, so a rerun
-skips finished chunks and a changed input recomputes only what changed. The
+where the digest covers the chunk's input rows, the sim config but its run-only keys
+(``RUN_ONLY_KEYS``: the process count) and the source of ``sim/``, so a rerun skips
+finished chunks, and a changed input, setting or simulator recomputes what it touches. The
 chunks are merged in (variant, setting, assembly_id, step, k) order.
 
 Steps whose rollout could not run or blew up are kept with ``blown_up = True``

@@ -1,4 +1,4 @@
-"""Entry point of the predict stage: PREDICTIONS of one variant on the test split."""
+"""Entry point of the predict stage: PREDICTIONS of one variant on one split (``--split``, default test)."""
 
 from __future__ import annotations
 

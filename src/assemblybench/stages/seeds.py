@@ -64,7 +64,7 @@ def register(subparsers) -> None:
     s.add_argument("--reference", required=True, help="variant the others are compared with, seed by seed")
     s.add_argument("--setting", default="gt_order", choices=["standard", "gt_order"])
     s.add_argument("--out-md", required=True, help="tables/seeds.md")
-    s.add_argument("--out-csv", required=True, help="tables/seeds.csv (the summary goes beside it, seeds_summary.csv)")
+    s.add_argument("--out-csv", required=True, help="tables/seeds.csv (seeds_summary.csv and seeds_pairs.csv go beside it)")
     s.add_argument("--figure", required=True, help="figure path without extension (.png and .pdf are written)")
     s.add_argument("--config", required=True, help="config YAML file, or its sections as JSON")
     s.add_argument("--log", default=None)

@@ -10,7 +10,8 @@ and writes the stuck shares and simulated PA / SR as (metric, value, n) rows.
 
 ``postprocess`` resolves the interpenetrations of one variant's predicted final
 poses in Newton and writes the static PA / SR before and after, computed by the
-evaluate stage's functions.
+evaluate stage's functions, the share of parts moved, their mean shift and the share of
+assemblies whose post-processing failed.
 
 With ``sim.max_assemblies`` > 0 every one of them covers the seeded subset of
 ``sim.split`` that the simulate stage uses (``sim.config.simulated_ids``), and
