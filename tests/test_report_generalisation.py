@@ -10,6 +10,8 @@ from assemblybench.report.generalisation import (
     final_position_error,
     fit_markdown,
     fit_table,
+    scaling_caption,
+    scaling_display,
     scaling_figure,
     scaling_table,
     split_markdown,
@@ -87,6 +89,11 @@ def test_scaling_table_and_figure(tmp_path):
     assert table.pa.tolist() == pytest.approx([0.1, 0.3, 0.5])
     files = scaling_figure(table, {"mean_pose": 0.2}, tmp_path / "figures" / "data_scaling")
     assert all(f.stat().st_size > 1000 for f in files) and not math.isnan(table.pa_lo.iloc[0])
+    # the interval's level goes with the table into its caption and column
+    assert "PA 95 % CI" in scaling_display(table) and "a 95 % percentile bootstrap" in scaling_caption(table)
+    ninety = scaling_table(runs, n_resamples=50, level=0.9)
+    assert "PA 90 % CI" in scaling_display(ninety) and "a 90 % percentile bootstrap" in scaling_caption(ninety)
+    assert "PA 95 % CI" in scaling_display(table.drop(columns="ci_level"))  # a table of before the column
     # with the start share measured: a third panel, so a wider figure
     import matplotlib.image
 

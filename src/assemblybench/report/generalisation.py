@@ -82,8 +82,9 @@ def fit_table(train: dict[str, pd.DataFrame], test: dict[str, pd.DataFrame], **k
 def scaling_table(runs: list[tuple[int, str, pd.DataFrame]], **kw) -> pd.DataFrame:
     """``runs``: (n_train, variant, METRICS of its test predictions) -> the data_scaling table
     (columns n_train, variant, setting, pa, sr, scd, pa_lo, pa_hi, n_assemblies, start_intersects,
-    ..., final_error_q25, final_error_q50, final_error_q75)."""
-    rows = [{"n_train": n, "variant": v, "setting": "gt_order", **summarise(m, **kw)} for n, v, m in runs]
+    ..., final_error_q25, final_error_q50, final_error_q75, ci_level: the interval's level)."""
+    level = kw.get("level", 0.95)
+    rows = [{"n_train": n, "variant": v, "setting": "gt_order", **summarise(m, **kw), "ci_level": level} for n, v, m in runs]
     return pd.DataFrame(rows).sort_values(["variant", "n_train"], ignore_index=True)
 
 
@@ -145,8 +146,15 @@ def scaling_caption(frame: pd.DataFrame) -> str:
     tested = f"the {int(frame.n_assemblies.max())} test assemblies" if "n_assemblies" in frame else "the test split"
     return (f"The `scaling` target: models trained on nested subsets of the training split, the same number of "
             f"optimiser steps at every size (`scaling.steps`), static metrics on {tested} in the GT-order setting; "
-            f"PA's interval is a 95 % percentile bootstrap over assemblies. Final position error: the distance of "
+            f"PA's interval is a {_level_text(frame)} percentile bootstrap over assemblies. Final position error: the distance of "
             f"each part's predicted final position from its true one as a share of the assembly's longest side.")
+
+
+def _level_text(frame: pd.DataFrame) -> str:
+    """The PA interval's level as written in the captions ("95 %"); tables written before the
+    column existed were made at the default 0.95."""
+    level = float(frame.ci_level.iloc[0]) if "ci_level" in frame and len(frame) else 0.95
+    return f"{100 * level:g} %"
 
 
 def scaling_display(frame: pd.DataFrame) -> pd.DataFrame:
@@ -160,7 +168,7 @@ def scaling_display(frame: pd.DataFrame) -> pd.DataFrame:
         out["Setting"] = frame.setting
     out["PA (%)"] = percent(frame.pa)
     if {"pa_lo", "pa_hi"} <= set(frame.columns):
-        out["PA 95 % CI"] = [f"[{lo}, {hi}]" for lo, hi in zip(percent(frame.pa_lo), percent(frame.pa_hi))]
+        out[f"PA {_level_text(frame)} CI"] = [f"[{lo}, {hi}]" for lo, hi in zip(percent(frame.pa_lo), percent(frame.pa_hi))]
     out["SR (%)"] = percent(frame.sr)
     out["SCD (1e-3)"] = [f"{1e3 * v:.2f}" for v in frame.scd]
     if "start_intersects" in frame and frame.start_intersects.notna().any():
