@@ -248,7 +248,7 @@ def test_main_caption_says_simulated_metrics_are_on_a_seeded_subset(tmp_path):
     from assemblybench.report.readme import results_block
     from assemblybench.report.result_tables import SIM_ASSEMBLIES, sim_subset_note
 
-    sentence = "Simulated metrics (sim PA / SR, ACD / FCD) on a seeded subset of 8 of the 30 test assemblies"
+    sentence = "Simulated metrics (sim PA / SR, seated PA / SR, seat dist, ACD / FCD and their executed quartiles) on a seeded subset of 8 of the 30 test assemblies"
     results = write_results(tmp_path / "results")
     assert _run(["--results", str(results), "--only", "tables"]) == 0
     main_csv = pd.read_csv(results / "tables" / "main.csv", dtype=str, keep_default_na=False)

@@ -1,5 +1,6 @@
 # Classical motion planning (OMPL RRT, RRT-Connect) from AssemblyDyno's predicted
-# final poses, beside our planner's times (the appendix table of classical planners).
+# final poses, beside our planner's share planned within its expansion budget (the appendix
+# table of classical planners).
 # Its table is one of REPORT_EXTRA_INPUTS (rules/common.smk).
 
 

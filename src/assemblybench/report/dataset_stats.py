@@ -21,7 +21,8 @@ PAPER = {
     "rotational parts (%)": "5.84", "insertion parts (%)": "5.42", "insert+rotate parts": "58",
 }
 # Results are what a run computes, not how fast: the planner's wall times (the paper's "6.7 s mean, 57.5 % within
-# 30 s" for ATA) are beside ours in the bench tables (bench/dataset.py), not here
+# 30 s" for ATA) are compared with ours in the bench tables (bench/dataset.py), not in this table; the figure's
+# planner-time panel draws the run's own wall-clock `plan_time_s`, which no number is computed from
 
 
 def dataset_statistics(assemblies: pd.DataFrame, steps: pd.DataFrame, rejects: pd.DataFrame) -> pd.DataFrame:

@@ -265,7 +265,7 @@ def plot_qualitative(dataset, poses: pd.DataFrame, steps: pd.DataFrame, manuals_
             ax.set_title(f"{aid}, step {j + 1}" if j == 0 else f"step {j + 1}", fontsize=8)
             ax3 = fig.add_subplot(n_rows, n_cols, (2 * a + 1) * n_cols + j + 1, projection="3d")
             shown = []
-            for q in range(j):  # earlier parts where the prediction put them
+            for q in range(j):  # earlier parts where the prediction (or the rollout) put them
                 pq = pose_by_part.get(record.part_ids[q])
                 pts = apply_pose(pq[-1], clouds[q]) if pq is not None and np.isfinite(pq[-1]).all() else world[q]
                 ax3.scatter(*pts.T, s=0.5, color="0.6", alpha=0.4, depthshade=False)
@@ -286,7 +286,7 @@ def plot_qualitative(dataset, poses: pd.DataFrame, steps: pd.DataFrame, manuals_
             ax3.set_box_aspect((1, 1, 1), zoom=1.35)  # 3-D axes leave a wide margin by default
             ax3.set_title(f"{record.categories[j]}", fontsize=7)
     # every assembly of a dataset has the same T, so the last one's frames name them all
-    fig.suptitle(f"Predicted trajectories at time steps {', '.join(str(k + 1) for k in shown_frames)} (light to dark)", y=1.0)
+    fig.suptitle(f"Trajectories at time steps {', '.join(str(k + 1) for k in shown_frames)} (light to dark)", y=1.0)
     fig.tight_layout()
     return save(fig, path)
 

@@ -6,15 +6,15 @@ workflow can list the report's outputs while it parses.
 
 # file stem -> (title, caption)
 TABLES = {
-    "main": ("Part assembly results (Table 2)", "Test split. Each cell: ours (paper). Chamfer x 1e-3, PA / SR in %. "
+    "main": ("Part assembly results (Table 2)", "Test split. Each cell: ours (paper). Chamfer in units of 1e-3, PA / SR in %. "
              "KD: Kendall's tau-b counting swaps of identical parts as correct (ours, beside the paper's KD); "
              "KD plain: the plain tau over each part's predicted vs true step (Manual-PA's), no paper number. "
-             "ACD / FCD: quartiles over all parts, a rollout that blew up or is missing counted as failed (inf); "
+             "ACD / FCD: quartiles over all simulated parts, a rollout that blew up or is missing counted as failed (inf); "
              "'executed': the same quartiles with a blown-up rollout scored on the poses it executed (often near its "
              "start, so lower). 'inf': the quartile falls among failed rollouts. "
              "Seated PA / SR (beyond the paper): a simulated part is seated when no point of it ends farther than 1 % "
              "of the assembly's longest side from the true placed part (both ways), which PA's chamfer threshold does "
-             "not ensure (a plug resting on its socket counts in PA); seat dist: quartiles of that largest distance "
+             "not ensure (a plug resting on its socket counts in PA); seat dist: the median and upper quartile of that largest distance "
              "over all simulated parts, in % of the assembly's size, failed rollouts as inf. "
              "Sanity rows: model-free baselines (origin_identity: every part at the centre, unrotated; mean_pose: "
              "the mean training final pose of its family and kind), heuristic trajectory; "
@@ -39,8 +39,8 @@ TABLES = {
                        "final pose among the predicted one; each is the share of its starts that intersect. Start gap: "
                        "quartiles of the distance from the start to the nearest earlier part, in % of the assembly's longest side, 0 for a start "
                        "that touches or intersects one. Simulated: the same share over the simulated steps, and the "
-                       "share of those rollouts, from an intersecting and from a clear start, that failed (blew up or "
-                       "had no usable poses). Approach: the translation from a part's final pose back to its first; reach is "
+                       "share of those rollouts, from an intersecting and from a clear start, that failed (blew up, or "
+                       "a pose of it is missing, non-finite or has a zero quaternion). Approach: the translation from a part's final pose back to its first; reach is "
                        "the share of the true approach the predicted one covers along the true direction (100 %: "
                        "it starts as far out as the truth), cosine the angle between them, medians over the parts "
                        "that truly move. Ground truth: the dataset's true trajectories on the simulated "
@@ -51,8 +51,10 @@ TABLES = {
                       "failed rollouts as inf; the sanity baselines below."),
     "masked_diagrams": ("Masked step diagrams (GT part order)", "Up to 2 step diagrams masked, text kept; ours (paper). "
                         "The sanity baselines read no diagram."),
-    "classical_planning": ("Classical motion planning", "Share of tasks with any plan returned within the limit, "
-                           "from AssemblyDyno's predicted final poses; ours (paper), %. Ours are budgets, not wall "
+    "classical_planning": ("Classical motion planning", "Share of tasks with any plan returned within the limit; "
+                           "ours (paper), %. RRT / RRT-Connect: a seeded sample of test steps (classical.max_steps), "
+                           "from AssemblyDyno's predicted final poses; our disassembly planner: every assembly of the "
+                           "dataset, every split, from its true poses. Ours are budgets, not wall "
                            "times, so the table is the same on every machine: RRT / RRT-Connect get t x 100,000 state "
                            "validity checks for a limit of t s; our disassembly planner's row is its share planned "
                            "within its expansion budget (planning.max_expansions), the same in every column. "
@@ -65,16 +67,19 @@ FIGURES = {
     "steps_pa_sr": ("PA and SR vs number of steps", "Final-pose protocol dashed, simulation solid; AssemblyDyno red, "
                     "ManualPA blue; bands: 95 % confidence intervals."),
     "translation_error": ("Translation error along the trajectory", "Median translation error of AssemblyDyno's predicted "
-                          "(orange) and simulated (green) trajectories; bands: 25th-75th percentiles over all parts."),
+                          "(orange) and simulated (green) trajectories; bands: 25th-75th percentiles over the parts with a "
+                          "prediction (orange) and over those with a usable rollout among the simulated assemblies (green)."),
     "approach": ("How far out the predicted trajectories start", "Beyond the paper. Each dot a moving part of the test "
                  "split (GT part order): the share of its true approach (its final position back to its first) that the predicted "
                  "one covers along the true direction, against the true approach's length; red where the predicted "
                  "start intersects a part placed before it. Dashed: as far out as the truth."),
     "text_effect": ("Effect of text instructions", "Median per-part chamfer gain of AssemblyDyno over its no-text variant, "
                     "vs the no-text chamfer (log bins); the dotted line is the PA threshold."),
-    "qualitative": ("Qualitative results", "Manual step diagrams above the trajectory of each step at its first, middle "
-                    "and last time steps."),
-    "friction": ("Friction ablation", "Ground-truth replays with Newton's default friction instead of mu = kf = 0."),
+    "qualitative": ("Qualitative results", "Manual step diagrams above the trajectory of each step (the first report.qualitative_max_steps) "
+                    "at its first, middle and last time steps: executed in the simulator where the run has "
+                    "rollouts, else as predicted."),
+    "friction": ("Friction ablation", "Ground-truth replays with mu = kf = 0 and with Newton's default friction, "
+                 "from true and sideways-offset starts: stuck shares, sim PA / SR."),
     "training_curves": ("Training curves", "Loss terms per epoch; validation terms dashed."),
 }
 # written by the dataset stage; shown when present

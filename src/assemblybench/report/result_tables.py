@@ -125,7 +125,7 @@ def sim_subset_note(main: pd.DataFrame) -> str:
         return ""
     subsets = " / ".join(f"{n} of the {m}" for n, m in pairs)
     totals = " / ".join(sorted({str(m) for _, m in pairs}, key=int))
-    return (f"Simulated metrics (sim PA / SR, ACD / FCD) on a seeded subset of {subsets} test assemblies "
+    return (f"Simulated metrics (sim PA / SR, seated PA / SR, seat dist, ACD / FCD and their executed quartiles) on a seeded subset of {subsets} test assemblies "
             f"(sim.max_assemblies; column {SIM_ASSEMBLIES}); static metrics on all {totals}.")
 
 
