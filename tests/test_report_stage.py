@@ -29,6 +29,22 @@ def _assert_written(paths):
         assert p.exists() and p.stat().st_size > 1000, p
 
 
+def test_steps_figure_names_the_level_of_its_bands(monkeypatch, tmp_path):
+    titles = []
+
+    def keep_title(fig, path):
+        titles.append(fig.get_suptitle())
+        figures.plt.close(fig)
+        return []
+
+    monkeypatch.setattr(figures, "save", keep_title)
+    metrics = {("assemblydyno", "gt_order"): full_metrics("assemblydyno", "gt_order", 1.0)}
+    figures.plot_steps(metrics, tmp_path / "steps.png", level=0.9)
+    figures.plot_steps(metrics, tmp_path / "steps.png")
+    assert titles == ["Performance as a function of the number of steps (bands: 90 % CI)",
+                      "Performance as a function of the number of steps (bands: 95 % CI)"]
+
+
 @pytest.mark.slow
 def test_figure_builders(tmp_path):
     metrics = {(v, s): full_metrics(v, s, b) for v, b in (("assemblydyno", 1.0), ("manualpa", -5.0)) for s in ("standard", "gt_order")}

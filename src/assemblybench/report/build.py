@@ -66,6 +66,7 @@ class ReportInputs:
     rollouts: Path | None = None
     sim_config: dict = field(default_factory=dict)
     step_bin_edges: list[int] | None = None
+    ci_level: float = 0.95  # metrics.ci_level: the level of the metrics' confidence bands
 
 
 def _exists(path) -> bool:
@@ -155,7 +156,8 @@ def write_figures(inputs: ReportInputs, cfg: ReportConfig, out_dir: str | Path) 
     out_dir = Path(out_dir)
     metrics = _metrics(inputs)
     written = []
-    written += figures.plot_steps(metrics, out_dir / "steps_pa_sr.png", bin_edges=inputs.step_bin_edges)
+    written += figures.plot_steps(metrics, out_dir / "steps_pa_sr.png", bin_edges=inputs.step_bin_edges,
+                                  level=inputs.ci_level)
     written += figures.plot_translation_error(metrics, out_dir / "translation_error.png")
     written += figures.plot_approach(metrics, out_dir / "approach.png")
     effects = [schema.read_table(p, schema.TEXT_EFFECT) for p in inputs.text_effects if _exists(p)]

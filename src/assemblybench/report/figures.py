@@ -42,11 +42,14 @@ def _empty(ax, text: str) -> None:
     ax.set_yticks([])
 
 
-def plot_steps(metrics: dict, path: str | Path, variants=(paper.OURS, paper.BASELINE), bin_edges: list[int] | None = None) -> list[Path]:
-    """PA and SR vs number of steps: static (dashed) and simulated (solid), 95 % bands, both settings.
+def plot_steps(metrics: dict, path: str | Path, variants=(paper.OURS, paper.BASELINE), bin_edges: list[int] | None = None,
+               level: float = 0.95) -> list[Path]:
+    """PA and SR vs number of steps: static (dashed) and simulated (solid), with their confidence
+    bands, both settings.
 
     `metrics` maps (variant, setting) to METRICS frames; `bin_edges` (the
-    metrics config's step_bin_edges) only labels the bins.
+    metrics config's step_bin_edges) only labels the bins; `level` (metrics.ci_level, at
+    which the evaluate stage made the bands) only labels the bands.
     """
     fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True, sharey=True)
     all_bins = set()
@@ -93,7 +96,7 @@ def plot_steps(metrics: dict, path: str | Path, variants=(paper.OURS, paper.BASE
                 labels.append(lab)
     if handles:
         fig.legend(handles, labels, loc="lower center", ncol=2, frameon=False, bbox_to_anchor=(0.5, -0.04))
-    fig.suptitle("Performance as a function of the number of steps (bands: 95 % CI)")
+    fig.suptitle(f"Performance as a function of the number of steps (bands: {100 * level:g} % CI)")
     fig.tight_layout(rect=(0, 0.05, 1, 1))
     return save(fig, path)
 

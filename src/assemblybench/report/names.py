@@ -65,7 +65,7 @@ TABLES = {
 }
 FIGURES = {
     "steps_pa_sr": ("PA and SR vs number of steps", "Final-pose protocol dashed, simulation solid; AssemblyDyno red, "
-                    "ManualPA blue; bands: 95 % confidence intervals."),
+                    "ManualPA blue; bands: confidence intervals at metrics.ci_level (the title says which)."),
     "translation_error": ("Translation error along the trajectory", "Median translation error of AssemblyDyno's predicted "
                           "(orange) and simulated (green) trajectories; bands: 25th-75th percentiles over the parts with a "
                           "prediction (orange) and over those with a usable rollout among the simulated assemblies (green)."),

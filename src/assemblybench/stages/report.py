@@ -89,6 +89,7 @@ def inputs_from_args(args, config: dict, cfg: ReportConfig) -> ReportInputs:
         rollouts=Path(args.rollouts) if args.rollouts else None,
         sim_config=dict(config.get("sim") or {}),
         step_bin_edges=(config.get("metrics") or {}).get("step_bin_edges"),
+        ci_level=float((config.get("metrics") or {}).get("ci_level", 0.95)),
     )
 
 
