@@ -154,6 +154,9 @@ def test_tiny_config_runs_end_to_end(tiny_run):
     # every rule left a log and a benchmark
     assert any((tmp_path / "logs" / "test").rglob("*.log"))
     assert any((tmp_path / "benchmarks" / "test").rglob("*.tsv"))
+    # and the run stamped the machine's speed at its start and its end
+    stamps = pd.read_csv(tmp_path / "benchmarks" / "test" / "machine_speed.csv")
+    assert list(stamps.event[:2]) == ["start", "success"] and (stamps.matmul_gflops_1_thread > 0).all()
     # a second run has nothing to do: every output is cached
     again = snakemake("--cores", "2", "--configfile", str(REPO / "config" / "test.yaml"), "-n", cwd=tmp_path, timeout=300)
     assert "Nothing to be done" in again.stdout + again.stderr

@@ -35,6 +35,7 @@ COMMANDS = {
     "seeds-table": "seeds",
     "readme-results": "readme",
     "bench-dataset": "bench", "bench-render": "bench", "bench-rollouts": "bench", "bench-training": "bench",
+    "machine-speed": "bench",
 }
 STAGE_MODULES = list(dict.fromkeys(f"assemblybench.stages.{m}" for m in COMMANDS.values()))
 

@@ -25,6 +25,8 @@ from pathlib import Path
 
 import pandas as pd
 
+from ..bench.machine import FILE_NAME as MACHINE_SPEED_FILE
+from ..bench.machine import summary as machine_speed_summary
 from ..io import schema
 from .build import EXTRA_FIGURES, FIGURES, TABLES
 from .generalisation import scaling_caption, scaling_display
@@ -185,7 +187,8 @@ def _rule_times(benchmarks: Path) -> str:
             f"From the run's benchmark files (`{shown}`), jobs of the default target only: total adds up "
             "the jobs' wall times, CPU their processor seconds over all cores a job used, as Snakemake samples them "
             "(every 0.5 s for a job's first 15 s, every 30 s after; what a job used after its last sample is not "
-            "counted, up to 30 s of it); peak memory is one job's largest resident set.")
+            "counted, up to 30 s of it); peak memory is one job's largest resident set."
+            + (f" {speed}" if (speed := machine_speed_summary(benchmarks / MACHINE_SPEED_FILE)) else ""))
 
 
 def _figure(stem: str, link: str) -> str:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 
+from ..bench.machine import EVENTS
 from ..config import build_section, load_config
 from ..logs import log_to
 
@@ -41,6 +42,13 @@ def register(subparsers) -> None:
     t.add_argument("--out", required=True, help="Markdown table to write (a CSV goes beside it)")
     t.add_argument("--log", help="log file (progress also goes to stderr)")
     t.set_defaults(func=run_training)
+
+    m = subparsers.add_parser("machine-speed", help="append the machine's matrix-product rate now to a CSV "
+                              "(the workflow stamps each run's start and end)")
+    m.add_argument("--event", default="manual", choices=EVENTS, help="what the row marks")
+    m.add_argument("--out", required=True, help="CSV to append the row to (written with its header when new)")
+    m.add_argument("--log", help="log file (the row also goes to stderr)")
+    m.set_defaults(func=run_machine_speed)
 
 
 def _write(table, out, title: str) -> None:
@@ -89,4 +97,14 @@ def run_training(args) -> int:
     torch.set_num_threads(args.threads)
     table = training_table(load_config(args.config), args.steps, args.inference, args.device)
     _write(table, args.out, "Trajectory-model training and inference speed (synthetic batches)")
+    return 0
+
+
+def run_machine_speed(args) -> int:
+    from ..bench.machine import record
+
+    log_to(args.log, mode="a")  # one line per stamp, as the CSV has one row per stamp
+    row = record(args.out, args.event)
+    log.info("machine speed (%s): %s GFLOP/s on 1 thread, %s on %s cores, load %s", row["event"],
+             row["matmul_gflops_1_thread"], row["matmul_gflops_all_cores"], row["cores"], row["load_1min"])
     return 0

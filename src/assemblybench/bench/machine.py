@@ -1,0 +1,118 @@
+"""How fast the machine multiplies matrices right now: a stamp at the start and end of every run.
+
+The same machine can run this workflow twice as slowly one day as the next (other work on
+its host), so a run's per-rule times mean little without the speed the machine had while
+they were taken. The workflow's start and end hooks (``workflow/Snakefile``) call
+``record``, which appends one row to ``benchmarks/<name>/machine_speed.csv``: the time, the
+event, the processor, the cores this process may use, the 1-minute load average (work
+already running beside the run) and the rate of ``torch.mm`` on two 2048 x 2048 float32
+matrices on one thread and on all of those cores. The training is mostly such products, so
+the rate tracks the trainings' speed. A CSV, not a TSV: the per-rule times read every
+``*.tsv`` there as a job's benchmark file. Costs about two seconds.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import platform
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+FILE_NAME = "machine_speed.csv"  # in the run's benchmarks folder
+COLUMNS = ["time_utc", "event", "cpu", "cores", "load_1min", "matmul_gflops_1_thread", "matmul_gflops_all_cores"]
+EVENTS = ("start", "success", "error", "manual")
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (its affinity where the OS says, else all)."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+def cpu_name() -> str:
+    """The processor's model name (Linux /proc/cpuinfo), else what the platform says."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def matmul_gflops(threads: int, n: int = 2048, repeats: int = 3) -> float:
+    """GFLOP/s of ``torch.mm`` of two n x n float32 matrices on `threads` threads: the best of
+    `repeats` products after one untimed one (the best, as the least disturbed by other work
+    that comes and goes within a second; the load average says whether there is any)."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        generator = torch.Generator().manual_seed(0)
+        a, b = torch.randn(n, n, generator=generator), torch.randn(n, n, generator=generator)
+        torch.mm(a, b)
+        best = float("inf")
+        for _ in range(repeats):
+            start = time.perf_counter()
+            torch.mm(a, b)
+            best = min(best, time.perf_counter() - start)
+    finally:
+        torch.set_num_threads(before)
+    return 2 * n**3 / best / 1e9
+
+
+def measure(event: str) -> dict:
+    """One row of ``COLUMNS`` for `event`, measured now."""
+    if event not in EVENTS:
+        raise ValueError(f"event {event!r}: one of {', '.join(EVENTS)}")
+    cores = usable_cores()
+    return {"time_utc": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"), "event": event, "cpu": cpu_name(),
+            "cores": cores, "load_1min": round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else "",
+            "matmul_gflops_1_thread": round(matmul_gflops(1), 1), "matmul_gflops_all_cores": round(matmul_gflops(cores), 1)}
+
+
+def record(path: str | Path, event: str) -> dict:
+    """Append `event`'s row to the CSV at `path` (with its header when the file is new); returns the row."""
+    path = Path(path)
+    row = measure(event)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    new = not path.exists() or path.stat().st_size == 0
+    with path.open("a", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=COLUMNS)
+        if new:
+            writer.writeheader()
+        writer.writerow(row)
+    return row
+
+
+def summary(path: str | Path) -> str:
+    """One sentence on the stamps in the CSV at `path` for the per-rule times' caption; "" when
+    there are none."""
+    import pandas as pd
+
+    path = Path(path)
+    if not path.exists():
+        return ""
+    frame = pd.read_csv(path)
+    if frame.empty or not set(COLUMNS) <= set(frame.columns):
+        raise ValueError(f"{path}: not a machine-speed file (columns {', '.join(COLUMNS)}); delete it, "
+                         "the next run writes it again")
+    one, every = frame.matmul_gflops_1_thread, frame.matmul_gflops_all_cores
+
+    def span(values, spec: str = ".0f") -> str:
+        low, high = format(values.min(), spec), format(values.max(), spec)
+        return low if low == high else f"{low}-{high}"
+
+    cpus = ", ".join(dict.fromkeys(frame.cpu.astype(str)))
+    # at a start the load is other work's; at an end it includes the run's own last jobs
+    starts = pd.to_numeric(frame.load_1min[frame.event == "start"], errors="coerce").dropna()
+    load = f"; 1-minute load average at the starts {span(starts, '.2f')}" if len(starts) else ""
+    first, last = frame.time_utc.iloc[0], frame.time_utc.iloc[-1]
+    stamps = f"1 stamp, {first}" if len(frame) == 1 else f"{len(frame)} stamps from {first} to {last}"
+    return (f"The machine's speed while the jobs ran (`machine_speed.csv`, stamped at the start and end of each "
+            f"workflow run: {stamps}; {cpus}): `torch.mm` of "
+            f"two 2048 x 2048 float32 matrices at {span(one)} GFLOP/s on one thread and {span(every)} on "
+            f"{span(frame.cores)} cores{load}.")
