@@ -193,7 +193,7 @@ def test_the_run_s_per_rule_times_close_the_block_when_its_benchmarks_are_given(
         "time_utc,event,cpu,cores,load_1min,matmul_gflops_1_thread,matmul_gflops_all_cores\n"
         "2026-01-01T10:00:00Z,start,AMD EPYC,2,0.1,88.2,170.9\n")
     text = update_readme(results, repo / "README.md", repo / "docs", "default", benchmarks).block
-    assert "largest resident set. The machine's speed while the jobs ran" in text
+    assert "largest resident set. The machine's speed at the start and end of each workflow run" in text
     assert "| `train_variant` | 1 | 416 | 416 | 410 | 3038 |" in text  # the stamps are no job's benchmark
     assert "### Per-rule times" not in update_readme(results, repo / "README.md", repo / "docs", "default").block
     with pytest.raises(FileNotFoundError, match="no benchmarks folder"):

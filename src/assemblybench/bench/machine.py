@@ -6,9 +6,10 @@ they were taken. The workflow's start and end hooks (``workflow/Snakefile``) cal
 ``record``, which appends one row to ``benchmarks/<name>/machine_speed.csv``: the time, the
 event, the processor, the cores this process may use, the 1-minute load average (work
 already running beside the run) and the rate of ``torch.mm`` on two 2048 x 2048 float32
-matrices on one thread and on all of those cores. The training is mostly such products, so
-the rate tracks the trainings' speed. A CSV, not a TSV: the per-rule times read every
-``*.tsv`` there as a job's benchmark file. Costs about two seconds.
+matrices on one thread and on all of those cores (the trainings, most of a run, are mostly
+matrix products). A CSV, not a TSV: the per-rule times read every ``*.tsv`` there as a job's
+benchmark file. A stamp takes about five seconds, most of it importing torch. At a run's end
+both cores may still be busy with its last jobs, so the start's rates are the clean ones.
 """
 
 from __future__ import annotations
@@ -112,7 +113,7 @@ def summary(path: str | Path) -> str:
     load = f"; 1-minute load average at the starts {span(starts, '.2f')}" if len(starts) else ""
     first, last = frame.time_utc.iloc[0], frame.time_utc.iloc[-1]
     stamps = f"1 stamp, {first}" if len(frame) == 1 else f"{len(frame)} stamps from {first} to {last}"
-    return (f"The machine's speed while the jobs ran (`machine_speed.csv`, stamped at the start and end of each "
-            f"workflow run: {stamps}; {cpus}): `torch.mm` of "
+    return (f"The machine's speed at the start and end of each workflow run that made these jobs "
+            f"(`machine_speed.csv`: {stamps}; {cpus}): `torch.mm` of "
             f"two 2048 x 2048 float32 matrices at {span(one)} GFLOP/s on one thread and {span(every)} on "
             f"{span(frame.cores)} cores{load}.")
