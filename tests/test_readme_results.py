@@ -190,8 +190,8 @@ def test_the_run_s_per_rule_times_close_the_block_when_its_benchmarks_are_given(
     assert text.index("### Per-rule times") > text.index("![")  # after the figures
     assert "The machine's speed" not in text  # no stamps: no sentence
     (benchmarks / "machine_speed.csv").write_text(
-        "time_utc,event,cpu,cores,load_1min,matmul_gflops_1_thread,matmul_gflops_all_cores\n"
-        "2026-01-01T10:00:00Z,start,AMD EPYC,2,0.1,88.2,170.9\n")
+        "time_utc,event,cpu,cores,load_1min,matmul_gflops_1_thread,matmul_gflops_all_cores,copy_gb_s_1_thread\n"
+        "2026-01-01T10:00:00Z,start,AMD EPYC,2,0.1,88.2,170.9,31.0\n")
     text = update_readme(results, repo / "README.md", repo / "docs", "default", benchmarks).block
     assert "largest resident set. The machine's speed at the start and end of each workflow run" in text
     assert "| `train_variant` | 1 | 416 | 416 | 410 | 3038 |" in text  # the stamps are no job's benchmark

@@ -6,8 +6,11 @@ they were taken. The workflow's start and end hooks (``workflow/Snakefile``) cal
 ``record``, which appends one row to ``benchmarks/<name>/machine_speed.csv``: the time, the
 event, the processor, the cores this process may use, the 1-minute load average (work
 already running beside the run) and the rate of ``torch.mm`` on two 2048 x 2048 float32
-matrices on one thread and on all of those cores (the trainings, most of a run, are mostly
-matrix products). A CSV, not a TSV: the per-rule times read every ``*.tsv`` there as a job's
+matrices on one thread and on all of those cores, and of copying 256 MiB on one thread
+(memory traffic: the default's small model spends much of a training step on small,
+memory-bound operations, and on a shared host these slow down more than large products do:
+two runs whose training epochs took about twice as long as a quiet run's met products at
+0.59-0.87 of their quiet rate). A CSV, not a TSV: the per-rule times read every ``*.tsv`` there as a job's
 benchmark file. A stamp takes about five seconds, most of it importing torch. At a run's end
 both cores may still be busy with its last jobs, so the start's rates are the clean ones.
 """
@@ -22,7 +25,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 FILE_NAME = "machine_speed.csv"  # in the run's benchmarks folder
-COLUMNS = ["time_utc", "event", "cpu", "cores", "load_1min", "matmul_gflops_1_thread", "matmul_gflops_all_cores"]
+COLUMNS = ["time_utc", "event", "cpu", "cores", "load_1min", "matmul_gflops_1_thread", "matmul_gflops_all_cores",
+           "copy_gb_s_1_thread"]
 EVENTS = ("start", "success", "error", "manual")
 
 
@@ -65,6 +69,27 @@ def matmul_gflops(threads: int, n: int = 2048, repeats: int = 3) -> float:
     return 2 * n**3 / best / 1e9
 
 
+def copy_gb_per_s(n_bytes: int = 256 * 2**20, repeats: int = 3) -> float:
+    """GB/s of one thread copying a float32 tensor of `n_bytes` into another (bytes read plus
+    bytes written), the best of `repeats` copies after one untimed one."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        source = torch.ones(n_bytes // 4)
+        target = torch.empty_like(source)
+        target.copy_(source)
+        best = float("inf")
+        for _ in range(repeats):
+            start = time.perf_counter()
+            target.copy_(source)
+            best = min(best, time.perf_counter() - start)
+    finally:
+        torch.set_num_threads(before)
+    return 2 * source.numel() * 4 / best / 1e9
+
+
 def measure(event: str) -> dict:
     """One row of ``COLUMNS`` for `event`, measured now."""
     if event not in EVENTS:
@@ -72,7 +97,8 @@ def measure(event: str) -> dict:
     cores = usable_cores()
     return {"time_utc": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"), "event": event, "cpu": cpu_name(),
             "cores": cores, "load_1min": round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else "",
-            "matmul_gflops_1_thread": round(matmul_gflops(1), 1), "matmul_gflops_all_cores": round(matmul_gflops(cores), 1)}
+            "matmul_gflops_1_thread": round(matmul_gflops(1), 1), "matmul_gflops_all_cores": round(matmul_gflops(cores), 1),
+            "copy_gb_s_1_thread": round(copy_gb_per_s(), 1)}
 
 
 def record(path: str | Path, event: str) -> dict:
@@ -116,4 +142,4 @@ def summary(path: str | Path) -> str:
     return (f"The machine's speed at the start and end of each workflow run that made these jobs "
             f"(`machine_speed.csv`: {stamps}; {cpus}): `torch.mm` of "
             f"two 2048 x 2048 float32 matrices at {span(one)} GFLOP/s on one thread and {span(every)} on "
-            f"{span(frame.cores)} cores{load}.")
+            f"{span(frame.cores)} cores, copies at {span(frame.copy_gb_s_1_thread)} GB/s on one thread{load}.")

@@ -105,6 +105,7 @@ def run_machine_speed(args) -> int:
 
     log_to(args.log, mode="a")  # one line per stamp, as the CSV has one row per stamp
     row = record(args.out, args.event)
-    log.info("machine speed (%s): %s GFLOP/s on 1 thread, %s on %s cores, load %s", row["event"],
-             row["matmul_gflops_1_thread"], row["matmul_gflops_all_cores"], row["cores"], row["load_1min"])
+    log.info("machine speed (%s): %s GFLOP/s on 1 thread, %s on %s cores, copies at %s GB/s, load %s", row["event"],
+             row["matmul_gflops_1_thread"], row["matmul_gflops_all_cores"], row["cores"], row["copy_gb_s_1_thread"],
+             row["load_1min"])
     return 0
