@@ -8,11 +8,12 @@ event, the processor, the cores this process may use, the 1-minute load average 
 already running beside the run) and the rate of ``torch.mm`` on two 2048 x 2048 float32
 matrices on one thread and on all of those cores, and of copying 256 MiB on one thread
 (memory traffic: the default's small model spends much of a training step on small,
-memory-bound operations, and on a shared host these slow down more than large products do:
-two runs whose training epochs took about twice as long as a quiet run's met products at
-0.59-0.87 of their quiet rate). A CSV, not a TSV: the per-rule times read every ``*.tsv`` there as a job's
-benchmark file. A stamp takes about five seconds, most of it importing torch. At a run's end
-both cores may still be busy with its last jobs, so the start's rates are the clean ones.
+memory-bound operations, which other work on a shared host can slow down otherwise than
+large products). A CSV, not a TSV: the per-rule times read every ``*.tsv`` there as a job's
+benchmark file. A stamp takes about five seconds, most of it importing torch. Only a stamp
+taken while nothing else runs measures the machine: at a run's end its last jobs may still
+hold the cores, and a stamp taken by hand beside running jobs shares a core with them (the
+start's rates are the clean ones).
 """
 
 from __future__ import annotations
