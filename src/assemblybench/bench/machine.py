@@ -11,9 +11,9 @@ matrices on one thread and on all of those cores, and of copying 256 MiB on one 
 memory-bound operations, which other work on a shared host can slow down otherwise than
 large products). A CSV, not a TSV: the per-rule times read every ``*.tsv`` there as a job's
 benchmark file. A stamp takes about five seconds, most of it importing torch. Only a stamp
-taken while nothing else runs measures the machine: at a run's end its last jobs may still
-hold the cores, and a stamp taken by hand beside running jobs shares a core with them (the
-start's rates are the clean ones).
+taken while nothing else runs measures the machine: the workflow's are (before its first job
+and after its last), one taken by hand beside running jobs shares a core with them. The
+1-minute load average at a run's end still counts its last jobs.
 """
 
 from __future__ import annotations
