@@ -43,7 +43,7 @@ def register(subparsers) -> None:
     t.add_argument("--log", help="log file (progress also goes to stderr)")
     t.set_defaults(func=run_training)
 
-    m = subparsers.add_parser("machine-speed", help="append the machine's matrix-product rate now to a CSV "
+    m = subparsers.add_parser("machine-speed", help="append the machine's matrix-product and copy rates now to a CSV "
                               "(the workflow stamps each run's start and end)")
     m.add_argument("--event", default="manual", choices=EVENTS, help="what the row marks")
     m.add_argument("--out", required=True, help="CSV to append the row to (written with its header when new)")
