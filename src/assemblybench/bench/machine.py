@@ -48,47 +48,43 @@ def cpu_name() -> str:
     return platform.processor() or platform.machine()
 
 
-def matmul_gflops(threads: int, n: int = 2048, repeats: int = 3) -> float:
-    """GFLOP/s of ``torch.mm`` of two n x n float32 matrices on `threads` threads: the best of
-    `repeats` products after one untimed one (the best, as the least disturbed by other work
-    that comes and goes within a second; the load average says whether there is any)."""
+def _best_seconds(work, threads: int, repeats: int) -> float:
+    """The shortest of `repeats` timed calls of `work` on `threads` torch threads, after one untimed
+    call (the best, as the least disturbed by other work that comes and goes within a second; the
+    load average says whether there is any); torch's thread count is restored after."""
     import torch
 
     before = torch.get_num_threads()
     torch.set_num_threads(threads)
     try:
-        generator = torch.Generator().manual_seed(0)
-        a, b = torch.randn(n, n, generator=generator), torch.randn(n, n, generator=generator)
-        torch.mm(a, b)
+        work()
         best = float("inf")
         for _ in range(repeats):
             start = time.perf_counter()
-            torch.mm(a, b)
+            work()
             best = min(best, time.perf_counter() - start)
     finally:
         torch.set_num_threads(before)
-    return 2 * n**3 / best / 1e9
+    return best
+
+
+def matmul_gflops(threads: int, n: int = 2048, repeats: int = 3) -> float:
+    """GFLOP/s of ``torch.mm`` of two n x n float32 matrices on `threads` threads (``_best_seconds``)."""
+    import torch
+
+    generator = torch.Generator().manual_seed(0)
+    a, b = torch.randn(n, n, generator=generator), torch.randn(n, n, generator=generator)
+    return 2 * n**3 / _best_seconds(lambda: torch.mm(a, b), threads, repeats) / 1e9
 
 
 def copy_gb_per_s(n_bytes: int = 256 * 2**20, repeats: int = 3) -> float:
     """GB/s of one thread copying a float32 tensor of `n_bytes` into another (bytes read plus
-    bytes written), the best of `repeats` copies after one untimed one."""
+    bytes written; ``_best_seconds``)."""
     import torch
 
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        source = torch.ones(n_bytes // 4)
-        target = torch.empty_like(source)
-        target.copy_(source)
-        best = float("inf")
-        for _ in range(repeats):
-            start = time.perf_counter()
-            target.copy_(source)
-            best = min(best, time.perf_counter() - start)
-    finally:
-        torch.set_num_threads(before)
-    return 2 * source.numel() * 4 / best / 1e9
+    source = torch.ones(n_bytes // 4)
+    target = torch.empty_like(source)
+    return 2 * source.numel() * 4 / _best_seconds(lambda: target.copy_(source), 1, repeats) / 1e9
 
 
 def measure(event: str) -> dict:
